@@ -1,0 +1,48 @@
+# motion_cueing: set-up, demo, tests and benchmark.
+#   make demo   - create .venv (Python 3.12), install, run the default scenario (case 1A)
+#   make test   - the whole test suite
+#   make bench  - speed and memory benchmarks, figures and JSON in out/bench/
+SHELL := /bin/bash
+.DEFAULT_GOAL := demo
+
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+OUT := out
+
+# Every ROS process started from here stays on this machine.
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+export ROS_LOG_DIR := $(CURDIR)/$(OUT)/roslog
+export MPLBACKEND := Agg
+export PYTHONDONTWRITEBYTECODE := 1
+export NUMBA_CACHE_DIR := $(CURDIR)/$(OUT)/numba_cache
+# A domain of its own for this make run unless the caller chose one.
+export ROS_DOMAIN_ID ?= $(shell echo $$(( ( $$$$ % 90 ) + 5 )))
+
+$(STAMP): requirements.txt requirements-test.txt setup.py package.xml
+	@PY312=$$(scripts/find_python312.sh) || exit 1; \
+	if [ ! -x $(PY) ] || ! $(PY) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 12))'; then \
+	  echo "creating $(VENV) with $$PY312"; rm -rf $(VENV); $$PY312 -m venv $(VENV) || exit 1; \
+	fi
+	$(PY) -m pip install -q --disable-pip-version-check -r requirements.txt -r requirements-test.txt
+	$(PY) -m pip install -q --disable-pip-version-check --no-deps -e .
+	@touch $(STAMP)
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	@mkdir -p $(OUT) $(ROS_LOG_DIR)
+	$(PY) -m motion_cueing.demo --out $(OUT)/demo
+
+test: $(STAMP)
+	@mkdir -p $(OUT) $(ROS_LOG_DIR)
+	$(PY) -m pytest -q test
+
+bench: $(STAMP)
+	@mkdir -p $(OUT)/bench $(ROS_LOG_DIR)
+	$(PY) -m bench --out $(OUT)/bench
+
+clean:
+	rm -rf $(OUT)
+
+.PHONY: venv demo test bench clean

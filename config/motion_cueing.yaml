@@ -1,0 +1,137 @@
+# motion_cueing parameters: the seed's defaults (A. Marodi, "An Improved Evaluation
+# Method for Airplane Simulator Motion Cueing"), in SI units.
+# One ROS 2 parameters file for every node (`--ros-args --params-file`) and for the
+# offline tools (`--config`). Types matter: a double must be written with a decimal
+# point (120.0, not 120). Unknown keys are an error in the offline tools.
+/**:
+  ros__parameters:
+    # Iteration rate of the cueing loop, Hz (seed 2.2.2.4: 30 Hz; the test cases of
+    # 3.4.2 run at 15 Hz and set their own rate below, SEED_NOTES item 7).
+    rate_hz: 30.0
+    gravity_mps2: 9.80665
+
+    platform:
+      # Table 2.2. Upper joints A_i,c in the platform frame (A_i,z = 0), lower joints
+      # B_i in motion_base_ned. Index = actuator number - 1.
+      upper_joints_x_m: [2.1117, 2.1117, -0.98986, -1.12185, -1.12185, -0.98986]
+      upper_joints_y_m: [0.0762, -0.0762, -1.8669, -1.7907, 1.7907, 1.8669]
+      upper_joints_z_m: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+      lower_joints_x_m: [1.5021, 1.5021, 0.96471, -2.46683, -2.46683, 0.96471]
+      lower_joints_y_m: [1.9812, -1.9812, -2.29147, -0.31027, 0.31027, 2.29147]
+      # B_i,z = 2.58064 m (seed 2.2.3). It gives a quiescent extension of -0.1151 m,
+      # not the -0.145 m the seed says (SEED_NOTES item 8): see the README.
+      lower_joints_z_m: [2.58064, 2.58064, 2.58064, 2.58064, 2.58064, 2.58064]
+      neutral_length_m: 3.38       # L of eq. 2-70
+      stroke_m: 0.762              # half of the total extension range, eq. 2-71
+      usable_stroke_m: 0.6858      # half range actually usable (hardware protection), 2.2.3
+      da_scale_factor: 1.0         # D/A scale factor of eq. 2-72
+      actuator_bandwidth_radps: 15.71   # first-order actuator model, eq. 2-73
+
+    input:
+      # Lever arm R from the aircraft cg to the motion centroid, aircraft body FRD, m
+      # (seed 2.2.1.1, B737-100: R_X, R_Y, R_Z).
+      lever_arm_m: [12.192, 0.2286, 1.74]
+      # Input clamps of 2.2.2.1, applied before scaling: specific force deviation
+      # from 1 g level flight (f - (0, 0, -g)) to +-10 m/s^2, rates to +-57.3 deg/s.
+      specific_force_limit_mps2: 10.0
+      rate_limit_radps: 1.0
+
+    scaling:
+      # eq. 2-13: y = S f for |f| <= X1, y = S f - r S (f - sign(f) X1) beyond.
+      # r = 0.7 in the seed. Order of the arrays: [f_x, f_y, f_z, P, Q, R].
+      # f_x from Fig. 2.10 (S = 0.5, X1 = 3.66 m/s^2); the others are this
+      # project's choice (see README).
+      scale: [0.5, 0.5, 0.5, 1.0, 1.0, 1.0]
+      breakpoint: [3.66, 3.66, 3.66, 0.35, 0.35, 0.35]
+      slope_reduction: 0.7
+
+    washout:
+      # Table 2.1, SI units. Lower bounds on the gain rates (d lambda/dt >= ...) are
+      # the `*_rate_min` keys (SEED_NOTES item 12).
+      longitudinal:
+        k_lambda: 0.3229173125     # s^3 m^-2
+        k_delta: 0.0107639104      # s^3 m^-2
+        ki_lambda: 0.02            # s^-1
+        ki_delta: 0.5              # s^-1
+        d: 0.707                   # s^-1
+        e: 0.25                    # s^-2
+        gamma: 0.1640419948        # s m^-1
+        b: 0.01                    # s^-4
+        c: 0.2                     # s^-2
+        w: 0.00929                 # m^2 s^-2
+        lambda_min: -0.1
+        lambda_max: 1.0
+        lambda_rate_min: -0.06     # s^-1
+        lambda_0: 1.0
+        delta_min: 0.0
+        delta_max: 1.0
+        delta_rate_min: -1000.0    # s^-1
+        delta_0: 0.5
+      lateral:
+        k_lambda: 0.516668
+        k_delta: 0.269098
+        ki_lambda: 0.05
+        ki_delta: 1.5
+        d: 1.2727
+        e: 0.81
+        gamma: 0.1640419948
+        b: 0.1
+        c: 2.0
+        w: 0.00929
+        lambda_min: -0.1
+        lambda_max: 0.8
+        lambda_rate_min: -0.06
+        lambda_0: 0.8
+        delta_min: 0.0
+        delta_max: 0.3
+        delta_rate_min: -0.2
+        delta_0: 0.3
+      vertical:
+        k_eta: 0.516669            # s^3 m^-2
+        ki_eta: 0.05               # s^-1
+        d: 1.2727                  # s^-1
+        e: 0.81                    # s^-2
+        b: 0.1                     # s^-4
+        c: 0.1                     # s^-2
+        eta_min: 0.0
+        eta_max: 0.25
+        eta_rate_min: -0.06        # s^-1
+        eta_0: 0.25
+      directional:
+        k_eta: 100.0               # s (revised units, Table 2.1 *)
+        ki_eta: 0.1                # s^-1
+        e: 0.3                     # s^-1 (first-order yaw washout)
+        b: 1.0                     # s^-2
+        eta_min: 0.0
+        eta_max: 1.0
+        eta_rate_min: -0.4         # s^-1
+        eta_0: 1.0
+
+    limits:
+      # Table 3.1 maximum single-DOF excursions, the targets of the seed's
+      # steepest-descent limits method (eq. 3-15). Order [x, y, z, roll, pitch, yaw],
+      # pose convention of INTERFACES.md (z down: heave up is negative z; pitch up
+      # is positive).
+      table_3_1_lower: [-1.22, -1.22, -0.762, -0.384, -0.349, -0.559]
+      table_3_1_upper: [1.24, 1.22, 0.991, 0.384, 0.524, 0.559]
+      seed_step: 0.01              # constant step of the seed's method (3.3.3)
+      seed_max_iterations: 100000
+      seed_min_gradient: 1.0e-6
+      filter_tau_s: 0.5            # first-order low-pass of the plotted limits, 3.4.2
+
+    cases:
+      # Test cases of seed 3.4.2 (eq. 3-17): a surge specific-force pulse with
+      # f_z = -g, 50 s at 15 Hz. Timing and edges are not in the seed
+      # (SEED_NOTES item 10): a 1 s ramp-on at 2 s, held for 20 s, 1 s ramp-off,
+      # so the onset, the tilt coordination and the washout are all visible.
+      names: ["1", "1A", "1B"]
+      rate_hz: 15.0
+      duration_s: 50.0
+      pulse_start_s: 2.0
+      pulse_hold_s: 20.0
+      pulse_ramp_s: 1.0
+      pulse_magnitude_mps2: [2.0, 3.0, 3.0]
+      # Case 1B (SEED_NOTES item 11): the actuator extension transformation clamps
+      # the commands to this half stroke, m, instead of the usable stroke, while the
+      # limits routine keeps the nominal one. 0.0 = no fault (usable stroke).
+      command_stroke_m: [0.0, 0.0, 0.2]

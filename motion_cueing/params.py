@@ -1,0 +1,469 @@
+# Copyright 2026 The motion_cueing authors
+# SPDX-License-Identifier: Apache-2.0
+"""Typed, validated parameters built from the one ROS 2 parameters YAML.
+
+The file layout is ``/**: ros__parameters: {...}`` (INTERFACES.md). Nested keys are
+addressed with dots as ROS 2 does (``platform.stroke_m``). Every dataclass is frozen
+and checks its values on construction; unknown or mistyped keys raise
+:class:`ParamsError`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from importlib import resources
+import math
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+from numpy.typing import NDArray
+
+DOF_NAMES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
+INPUT_CHANNELS = ('f_x', 'f_y', 'f_z', 'p', 'q', 'r')
+
+
+class ParamsError(ValueError):
+    """A parameters file or value is invalid."""
+
+
+def _finite(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParamsError(f'{name} must be finite, got {value}')
+    return value
+
+
+def _positive(name: str, value: float) -> float:
+    value = _finite(name, value)
+    if value <= 0.0:
+        raise ParamsError(f'{name} must be > 0, got {value}')
+    return value
+
+
+def _array(name: str, value: Any, length: int) -> NDArray[np.float64]:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape != (length,):
+        raise ParamsError(f'{name} must have {length} values, got shape {arr.shape}')
+    if not np.all(np.isfinite(arr)):
+        raise ParamsError(f'{name} must be finite')
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class PlatformGeometry:
+    """Six-actuator platform geometry (seed Table 2.2, eq. 2-69 .. 2-73).
+
+    ``upper_joints_platform_m`` (6, 3): A_i,c in the platform frame.
+    ``lower_joints_base_m`` (6, 3): B_i in motion_base_ned (z down).
+    """
+
+    upper_joints_platform_m: NDArray[np.float64]
+    lower_joints_base_m: NDArray[np.float64]
+    neutral_length_m: float = 3.38
+    stroke_m: float = 0.762
+    usable_stroke_m: float = 0.6858
+    da_scale_factor: float = 1.0
+    actuator_bandwidth_radps: float = 15.71
+
+    def __post_init__(self) -> None:
+        for name in ('upper_joints_platform_m', 'lower_joints_base_m'):
+            arr = np.array(getattr(self, name), dtype=np.float64)
+            if arr.shape != (6, 3) or not np.all(np.isfinite(arr)):
+                raise ParamsError(f'platform {name} must be 6 finite (x, y, z) rows')
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        _positive('platform.neutral_length_m', self.neutral_length_m)
+        _positive('platform.stroke_m', self.stroke_m)
+        _positive('platform.usable_stroke_m', self.usable_stroke_m)
+        _positive('platform.actuator_bandwidth_radps', self.actuator_bandwidth_radps)
+        _finite('platform.da_scale_factor', self.da_scale_factor)
+        if self.usable_stroke_m > self.stroke_m:
+            raise ParamsError('platform.usable_stroke_m must not exceed platform.stroke_m')
+        if self.stroke_m >= self.neutral_length_m:
+            raise ParamsError('platform.stroke_m must be smaller than neutral_length_m')
+
+    def with_lower_joint_z(self, z_m: float) -> PlatformGeometry:
+        """Return a copy with every B_i,z set to ``z_m`` (SEED_NOTES item 8)."""
+        lower = np.array(self.lower_joints_base_m)
+        lower[:, 2] = z_m
+        return PlatformGeometry(
+            upper_joints_platform_m=self.upper_joints_platform_m,
+            lower_joints_base_m=lower,
+            neutral_length_m=self.neutral_length_m,
+            stroke_m=self.stroke_m,
+            usable_stroke_m=self.usable_stroke_m,
+            da_scale_factor=self.da_scale_factor,
+            actuator_bandwidth_radps=self.actuator_bandwidth_radps,
+        )
+
+
+@dataclass(frozen=True)
+class InputParams:
+    """Input component (seed 2.2.1) and the input clamps of 2.2.2.1."""
+
+    lever_arm_m: NDArray[np.float64]
+    specific_force_limit_mps2: float = 10.0
+    rate_limit_radps: float = 1.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, 'lever_arm_m', _array('input.lever_arm_m', self.lever_arm_m, 3))
+        _positive('input.specific_force_limit_mps2', self.specific_force_limit_mps2)
+        _positive('input.rate_limit_radps', self.rate_limit_radps)
+
+
+@dataclass(frozen=True)
+class ScalingParams:
+    """Scaling and limiting of eq. 2-13, per channel [f_x, f_y, f_z, P, Q, R]."""
+
+    scale: NDArray[np.float64]
+    breakpoint: NDArray[np.float64]
+    slope_reduction: float = 0.7
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, 'scale', _array('scaling.scale', self.scale, 6))
+        object.__setattr__(self, 'breakpoint',
+                           _array('scaling.breakpoint', self.breakpoint, 6))
+        if np.any(self.breakpoint < 0.0):
+            raise ParamsError('scaling.breakpoint must be >= 0')
+        if not 0.0 <= self.slope_reduction <= 1.0:
+            raise ParamsError('scaling.slope_reduction must be in [0, 1]')
+
+
+def _check_gain_bounds(prefix: str, name: str, lo: float, hi: float, x0: float) -> None:
+    for key, val in ((f'{name}_min', lo), (f'{name}_max', hi), (f'{name}_0', x0)):
+        _finite(f'{prefix}.{key}', val)
+    if not lo <= x0 <= hi:
+        raise ParamsError(f'{prefix}: need {name}_min <= {name}_0 <= {name}_max')
+
+
+@dataclass(frozen=True)
+class CoordinatedChannelParams:
+    """Longitudinal (eq. 2-28 .. 2-38) or lateral (2-42 .. 2-52) channel, Table 2.1."""
+
+    k_lambda: float
+    k_delta: float
+    ki_lambda: float
+    ki_delta: float
+    d: float
+    e: float
+    gamma: float
+    b: float
+    c: float
+    w: float
+    lambda_min: float
+    lambda_max: float
+    lambda_rate_min: float
+    lambda_0: float
+    delta_min: float
+    delta_max: float
+    delta_rate_min: float
+    delta_0: float
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            _finite(f'washout.{f.name}', getattr(self, f.name))
+        _check_gain_bounds('washout', 'lambda', self.lambda_min, self.lambda_max,
+                           self.lambda_0)
+        _check_gain_bounds('washout', 'delta', self.delta_min, self.delta_max,
+                           self.delta_0)
+
+
+@dataclass(frozen=True)
+class VerticalChannelParams:
+    """Vertical channel, eq. 2-55 .. 2-60, Table 2.1."""
+
+    k_eta: float
+    ki_eta: float
+    d: float
+    e: float
+    b: float
+    c: float
+    eta_min: float
+    eta_max: float
+    eta_rate_min: float
+    eta_0: float
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            _finite(f'washout.vertical.{f.name}', getattr(self, f.name))
+        _check_gain_bounds('washout.vertical', 'eta', self.eta_min, self.eta_max, self.eta_0)
+
+
+@dataclass(frozen=True)
+class DirectionalChannelParams:
+    """Directional (yaw) channel, eq. 2-61 .. 2-66, Table 2.1."""
+
+    k_eta: float
+    ki_eta: float
+    e: float
+    b: float
+    eta_min: float
+    eta_max: float
+    eta_rate_min: float
+    eta_0: float
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            _finite(f'washout.directional.{f.name}', getattr(self, f.name))
+        _check_gain_bounds('washout.directional', 'eta', self.eta_min, self.eta_max,
+                           self.eta_0)
+
+
+@dataclass(frozen=True)
+class WashoutParams:
+    """The four adaptive washout channels (seed 2.2.2.3, Table 2.1)."""
+
+    longitudinal: CoordinatedChannelParams
+    lateral: CoordinatedChannelParams
+    vertical: VerticalChannelParams
+    directional: DirectionalChannelParams
+
+
+@dataclass(frozen=True)
+class LimitsParams:
+    """Workspace-limits settings (seed 3.3.2, Table 3.1, 3.4.2)."""
+
+    table_3_1_lower: NDArray[np.float64]
+    table_3_1_upper: NDArray[np.float64]
+    seed_step: float = 0.01
+    seed_max_iterations: int = 100000
+    seed_min_gradient: float = 1.0e-6
+    filter_tau_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        lo = _array('limits.table_3_1_lower', self.table_3_1_lower, 6)
+        hi = _array('limits.table_3_1_upper', self.table_3_1_upper, 6)
+        if np.any(lo >= 0.0) or np.any(hi <= 0.0):
+            raise ParamsError('limits.table_3_1_lower must be < 0 and _upper > 0')
+        object.__setattr__(self, 'table_3_1_lower', lo)
+        object.__setattr__(self, 'table_3_1_upper', hi)
+        _positive('limits.seed_step', self.seed_step)
+        if self.seed_step >= 0.5:
+            raise ParamsError('limits.seed_step must be < 0.5 (the descent diverges)')
+        if int(self.seed_max_iterations) < 1:
+            raise ParamsError('limits.seed_max_iterations must be >= 1')
+        _positive('limits.seed_min_gradient', self.seed_min_gradient)
+        _positive('limits.filter_tau_s', self.filter_tau_s)
+
+
+@dataclass(frozen=True)
+class TestCase:
+    """One test case of seed 3.4.2 (eq. 3-17) and its timing (SEED_NOTES 10, 11)."""
+
+    name: str
+    rate_hz: float
+    duration_s: float
+    pulse_start_s: float
+    pulse_hold_s: float
+    pulse_ramp_s: float
+    pulse_magnitude_mps2: float
+    command_stroke_m: float  # 0.0 = nominal usable stroke (no fault)
+
+    __test__ = False  # not a pytest class
+
+    def __post_init__(self) -> None:
+        _positive(f'cases {self.name} rate_hz', self.rate_hz)
+        _positive(f'cases {self.name} duration_s', self.duration_s)
+        for key in ('pulse_start_s', 'pulse_hold_s', 'pulse_ramp_s', 'command_stroke_m'):
+            if _finite(f'cases {self.name} {key}', getattr(self, key)) < 0.0:
+                raise ParamsError(f'cases {self.name} {key} must be >= 0')
+        _finite(f'cases {self.name} pulse_magnitude_mps2', self.pulse_magnitude_mps2)
+
+
+@dataclass(frozen=True)
+class MotionCueingParams:
+    """Everything in the parameters file."""
+
+    platform: PlatformGeometry
+    input: InputParams
+    scaling: ScalingParams
+    washout: WashoutParams
+    limits: LimitsParams
+    cases: tuple[TestCase, ...]
+    rate_hz: float = 30.0
+    gravity_mps2: float = 9.80665
+    source: str = field(default='<defaults>', compare=False)
+
+    def __post_init__(self) -> None:
+        _positive('rate_hz', self.rate_hz)
+        _positive('gravity_mps2', self.gravity_mps2)
+
+    def case(self, name: str) -> TestCase:
+        """Return the test case called ``name`` (``'1'``, ``'1A'``, ``'1B'``...)."""
+        for c in self.cases:
+            if c.name.lower() == str(name).lower():
+                return c
+        raise ParamsError(f'unknown case {name!r}; known: '
+                          + ', '.join(c.name for c in self.cases))
+
+
+# --------------------------------------------------------------------------- loading
+
+def default_params_path() -> Path:
+    """Path of the packaged seed defaults (``config/motion_cueing.yaml``)."""
+    here = Path(__file__).resolve().parent
+    for candidate in (here.parent / 'config' / 'motion_cueing.yaml',
+                      here / 'config' / 'motion_cueing.yaml'):
+        if candidate.is_file():
+            return candidate
+    try:  # installed with the ROS share layout
+        from ament_index_python.packages import get_package_share_directory
+        share = Path(get_package_share_directory('motion_cueing'))
+        return share / 'config' / 'motion_cueing.yaml'
+    except Exception:  # noqa: BLE001 - fall through to the package data copy
+        pass
+    return Path(str(resources.files('motion_cueing') / 'config' / 'motion_cueing.yaml'))
+
+
+def read_ros_parameters_yaml(path: str | Path) -> dict[str, Any]:
+    """Read a ROS 2 parameters file and return its flat ``{dotted.key: value}`` map.
+
+    All node sections (``/**`` or named nodes) are merged in file order.
+    """
+    import yaml
+
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ParamsError(f'cannot read parameters file {path}: {exc.strerror}') from None
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ParamsError(f'{path} is not valid YAML: {exc}') from None
+    if not isinstance(doc, dict):
+        raise ParamsError(f'{path}: expected a ROS 2 parameters file (/**: ros__parameters:)')
+    flat: dict[str, Any] = {}
+    for node_name, section in doc.items():
+        if not isinstance(section, dict) or 'ros__parameters' not in section:
+            raise ParamsError(f'{path}: section {node_name!r} has no ros__parameters')
+        flat.update(flatten(section['ros__parameters']))
+    return flat
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
+    """Flatten nested mappings to dotted keys, as ROS 2 names parameters."""
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, Mapping):
+            out.update(flatten(value, name + '.'))
+        else:
+            out[name] = value
+    return out
+
+
+def _default_flat() -> dict[str, Any]:
+    return read_ros_parameters_yaml(default_params_path())
+
+
+def _check_types(flat: Mapping[str, Any], defaults: Mapping[str, Any]) -> None:
+    unknown = sorted(set(flat) - set(defaults))
+    if unknown:
+        raise ParamsError('unknown parameter(s): ' + ', '.join(unknown))
+    for key, value in flat.items():
+        ref = defaults[key]
+        if isinstance(ref, list):
+            if not isinstance(value, (list, tuple)):
+                raise ParamsError(f'{key} must be a list, got {type(value).__name__}')
+            if ref and isinstance(ref[0], float):
+                if not all(isinstance(v, float) for v in value):
+                    raise ParamsError(f'{key} must be a list of doubles (write 1.0, not 1)')
+            elif ref and isinstance(ref[0], str):
+                if not all(isinstance(v, str) for v in value):
+                    raise ParamsError(f'{key} must be a list of strings')
+        elif isinstance(ref, bool) or isinstance(value, bool):
+            if type(value) is not type(ref):
+                raise ParamsError(f'{key} must be {type(ref).__name__}')
+        elif isinstance(ref, float):
+            if not isinstance(value, float):
+                raise ParamsError(f'{key} must be a double (write {value}.0, not {value})'
+                                  if isinstance(value, int) else f'{key} must be a double')
+        elif isinstance(ref, int):
+            if not isinstance(value, int):
+                raise ParamsError(f'{key} must be an integer')
+        elif isinstance(ref, str) and not isinstance(value, str):
+            raise ParamsError(f'{key} must be a string')
+
+
+def params_from_flat(overrides: Mapping[str, Any] | None = None, *,
+                     source: str = '<defaults>') -> MotionCueingParams:
+    """Build parameters from the packaged defaults updated with ``overrides``.
+
+    ``overrides`` is a flat ``{dotted.key: value}`` map (a parameters file read by
+    :func:`read_ros_parameters_yaml`, or the values of a node's declared
+    parameters). Keys that the defaults do not have are an error.
+    """
+    defaults = _default_flat()
+    overrides = dict(overrides or {})
+    _check_types(overrides, defaults)
+    flat = {**defaults, **overrides}
+    try:
+        return _build(flat, source)
+    except (KeyError, TypeError) as exc:
+        raise ParamsError(f'bad parameter value: {exc}') from None
+
+
+def load_params(path: str | Path | None = None) -> MotionCueingParams:
+    """Load a parameters file (``None``: the packaged seed defaults)."""
+    if path is None:
+        return params_from_flat(source=str(default_params_path()))
+    return params_from_flat(read_ros_parameters_yaml(path), source=str(path))
+
+
+def default_flat_parameters() -> dict[str, Any]:
+    """The packaged defaults as a flat map, for nodes to declare as parameters."""
+    return _default_flat()
+
+
+def _sub(flat: Mapping[str, Any], prefix: str) -> dict[str, Any]:
+    n = len(prefix) + 1
+    return {k[n:]: v for k, v in flat.items() if k.startswith(prefix + '.')}
+
+
+def _build(flat: Mapping[str, Any], source: str) -> MotionCueingParams:
+    p = _sub(flat, 'platform')
+    joints = {}
+    for end in ('upper', 'lower'):
+        cols = [np.asarray(p[f'{end}_joints_{ax}_m'], dtype=float) for ax in 'xyz']
+        if any(c.shape != (6,) for c in cols):
+            raise ParamsError(f'platform.{end}_joints_*_m must each have 6 values')
+        joints[end] = np.stack(cols, axis=1)
+    platform = PlatformGeometry(
+        upper_joints_platform_m=joints['upper'],
+        lower_joints_base_m=joints['lower'],
+        neutral_length_m=p['neutral_length_m'],
+        stroke_m=p['stroke_m'],
+        usable_stroke_m=p['usable_stroke_m'],
+        da_scale_factor=p['da_scale_factor'],
+        actuator_bandwidth_radps=p['actuator_bandwidth_radps'],
+    )
+    inp = InputParams(**_sub(flat, 'input'))
+    scaling = ScalingParams(**_sub(flat, 'scaling'))
+    washout = WashoutParams(
+        longitudinal=CoordinatedChannelParams(**_sub(flat, 'washout.longitudinal')),
+        lateral=CoordinatedChannelParams(**_sub(flat, 'washout.lateral')),
+        vertical=VerticalChannelParams(**_sub(flat, 'washout.vertical')),
+        directional=DirectionalChannelParams(**_sub(flat, 'washout.directional')),
+    )
+    lim = _sub(flat, 'limits')
+    limits = LimitsParams(**lim)
+    c = _sub(flat, 'cases')
+    names = list(c['names'])
+    per_case = ('pulse_magnitude_mps2', 'command_stroke_m')
+    for key in per_case:
+        if len(c[key]) != len(names):
+            raise ParamsError(f'cases.{key} must have one value per case name ({len(names)})')
+    cases = tuple(
+        TestCase(name=name, rate_hz=c['rate_hz'], duration_s=c['duration_s'],
+                 pulse_start_s=c['pulse_start_s'], pulse_hold_s=c['pulse_hold_s'],
+                 pulse_ramp_s=c['pulse_ramp_s'],
+                 pulse_magnitude_mps2=c['pulse_magnitude_mps2'][i],
+                 command_stroke_m=c['command_stroke_m'][i])
+        for i, name in enumerate(names))
+    return MotionCueingParams(platform=platform, input=inp, scaling=scaling,
+                              washout=washout, limits=limits, cases=cases,
+                              rate_hz=flat['rate_hz'], gravity_mps2=flat['gravity_mps2'],
+                              source=source)

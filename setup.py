@@ -1,0 +1,42 @@
+# Copyright 2026 The motion_cueing authors
+# SPDX-License-Identifier: Apache-2.0
+"""ament_python package: works with colcon (ros2 run) and with pip (.venv/bin)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'motion_cueing'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(include=['motion_cueing', 'motion_cueing.*',
+                                    'workspace_limits', 'workspace_limits.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools', 'numpy', 'numba', 'rosbags', 'matplotlib', 'PyYAML'],
+    zip_safe=True,
+    maintainer='motion_cueing maintainers',
+    maintainer_email='maintainers@motion-cueing.invalid',
+    description='Airplane simulator motion cueing and dynamic workspace limits (ROS 2).',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'motion_cueing_offline = motion_cueing.offline_cli:main',
+            'motion_cueing_sim = motion_cueing.nodes.sim:main',
+            'cueing_node = motion_cueing.nodes.cueing_node:main',
+            'platform_sim_node = motion_cueing.nodes.platform_sim_node:main',
+            'inverse_kinematics_node = motion_cueing.nodes.inverse_kinematics_node:main',
+            'workspace_limits_node = motion_cueing.nodes.workspace_limits_node:main',
+            'flight_signal_node = motion_cueing.nodes.flight_signal_node:main',
+            'bag_recorder = motion_cueing.nodes.bag_recorder:main',
+            'bag_player = motion_cueing.nodes.bag_player:main',
+            'workspace_limits_report = workspace_limits.cli:main',
+        ],
+    },
+)
