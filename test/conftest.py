@@ -9,3 +9,41 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('MPLBACKEND', 'Agg')
 os.environ.setdefault('ROS_LOG_DIR', os.path.join(os.path.dirname(__file__), '..', 'out',
                                                   'roslog'))
+
+import glob  # noqa: E402
+import sys  # noqa: E402
+
+import pytest  # noqa: E402
+
+REPO_ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..'))
+VENV_BIN = os.path.dirname(sys.executable)
+
+
+@pytest.fixture
+def ros_domain():
+    """Yield a ROS_DOMAIN_ID no other process on this machine holds (1..100).
+
+    Also removes the /dev/shm/fastrtps_* files that appeared during the test once
+    it is over (processes killed by a test leave them behind).
+    """
+    from domain_coordinator import domain_id
+
+    before = set(glob.glob('/dev/shm/fastrtps_*'))
+    with domain_id() as did:
+        yield did
+    for path in set(glob.glob('/dev/shm/fastrtps_*')) - before:
+        try:
+            os.remove(path)
+        except OSError:
+            pass
+
+
+@pytest.fixture
+def ros_env(ros_domain):
+    """Environment for a ROS subprocess on the test's own domain, localhost only."""
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(ros_domain)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['MPLBACKEND'] = 'Agg'
+    env['PATH'] = VENV_BIN + os.pathsep + env.get('PATH', '')
+    return env
