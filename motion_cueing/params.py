@@ -414,7 +414,7 @@ def load_params(path: str | Path | None = None) -> MotionCueingParams:
 
 
 def default_flat_parameters() -> dict[str, Any]:
-    """The packaged defaults as a flat map, for nodes to declare as parameters."""
+    """Return the packaged defaults as a flat map, for nodes to declare as parameters."""
     return _default_flat()
 
 
