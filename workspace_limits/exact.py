@@ -1,0 +1,258 @@
+# Copyright 2026 The motion_cueing authors
+# SPDX-License-Identifier: Apache-2.0
+"""Exact dynamic workspace limits in closed form (seed 3.3.2, SEED_NOTES item 9).
+
+The seed finds, for every pose sample and DOF, how far that DOF can move with the
+other five held fixed before an actuator leaves its usable stroke, by a
+constant-step steepest descent (eq. 3-15, 3-16, Fig. 3.1; see
+:mod:`workspace_limits.seed_method`). That search is approximate and slow. Here
+the same limits are computed exactly:
+
+- along a translation ``t`` (unit axis ``e_k``) the actuator vector of eq. 2-69 is
+  ``l_i + t e_k``, so ``|l_i|^2 = t^2 + 2 b t + c`` is quadratic in ``t``;
+- along one Euler angle ``a`` (the other two fixed) ``B A_i,c`` is a rotation
+  about one axis, so ``|l_i|^2 = A + B cos a + C sin a = A + R cos(a - a0)``.
+
+Each crossing of ``|l_i| = L +- S`` (extension ``+-S`` of eq. 2-70) then has a
+closed form, and the limit in each direction is the nearest crossing over the six
+actuators, which keeps the result in the connected feasible range that contains
+the current value (INTERFACES.md).
+
+Conventions and decisions (documented in docs/limits.md):
+
+- Pose order ``[x, y, z, roll, pitch, yaw]`` (m, rad), ``motion_base_ned`` (z down:
+  heave up is negative z, so ``z_lower`` is the *upward* limit).
+- A pose with any extension outside ``[-S, +S]`` or any non-finite element is
+  infeasible: NaN for all its limits, ``feasible = False``. A pose exactly on the
+  boundary is feasible; its limit towards the boundary is the current value.
+- Tangency: an actuator that only *touches* ``+-S`` at one point and comes back
+  does not leave the stroke, so it does not limit (the definition says "leaves").
+- An angle that no actuator limits (within half a turn) is capped at ``+-pi`` from
+  the current value: beyond that the orientation repeats, so the cap is the whole
+  range of distinct orientations reachable in that direction.
+- Rounding: a feasible pose never gets a limit on the wrong side of its current
+  value (limits are clamped to it), and an angular crossing within ``1e-9`` rad
+  behind the current value (rounding of a pose on the boundary) counts as at it.
+
+``dynamic_limits`` runs a numba kernel (``@njit(parallel=True, cache=True)``) if
+numba imports, else the numpy reference :func:`dynamic_limits_reference`; both
+implement the same formulas and the tests compare them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from motion_cueing.params import PlatformGeometry
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+ANGLE_CAP_RAD = math.pi
+"""Largest excursion reported for an angle no actuator limits, rad."""
+
+_BEHIND_TOL_RAD = 1e-9
+"""A crossing this far behind the current angle is rounding of a boundary pose."""
+
+
+class LimitsError(ValueError):
+    """Invalid input to a workspace-limits computation (shape, stroke, geometry)."""
+
+
+@dataclass(frozen=True)
+class LimitsResult:
+    """Per-sample, per-DOF workspace limits.
+
+    ``lower`` (N, 6), ``upper`` (N, 6): smallest and largest value of each DOF
+    (pose order ``[x, y, z, roll, pitch, yaw]``, m / rad) reachable from the
+    sample's pose with the other five held fixed; NaN where not ``feasible``.
+    ``feasible`` (N,): the pose itself is inside the stroke and finite.
+    For a single (6,) input pose the shapes are (6,), (6,) and ().
+    """
+
+    lower: FloatArray
+    upper: FloatArray
+    feasible: BoolArray
+
+
+# ----------------------------------------------------------------- input checks
+
+def _prepare(poses: ArrayLike, geometry: PlatformGeometry, stroke_m: float | None
+             ) -> tuple[FloatArray, bool, float]:
+    """Return poses as (N, 6) float64 C-contiguous, whether single, and the stroke."""
+    arr = np.asarray(poses, dtype=np.float64)
+    single = arr.ndim == 1
+    if arr.ndim not in (1, 2) or arr.shape[-1] != 6:
+        raise LimitsError(f'poses must have shape (N, 6) or (6,), got {arr.shape}')
+    arr = np.ascontiguousarray(np.atleast_2d(arr))
+    stroke = geometry.usable_stroke_m if stroke_m is None else float(stroke_m)
+    if not (math.isfinite(stroke) and stroke > 0.0):
+        raise LimitsError(f'stroke_m must be finite and > 0, got {stroke_m}')
+    return arr, single, stroke
+
+
+def _finish(lower: FloatArray, upper: FloatArray, feasible: BoolArray,
+            single: bool) -> LimitsResult:
+    if single:
+        return LimitsResult(lower[0], upper[0], feasible[0])
+    return LimitsResult(lower, upper, feasible)
+
+
+# ------------------------------------------------------------- numpy reference
+
+def _translation_excursions(v: FloatArray, lo2: float, hi2: float, has_lo: bool
+                            ) -> tuple[FloatArray, FloatArray]:
+    """Excursion range along x, y, z from actuator vectors ``v`` (N, 6, 3).
+
+    Returns (down, up), each (N, 3): ``down <= 0 <= up`` for feasible samples.
+    """
+    b = v  # |v + t e_k|^2 = t^2 + 2 b t + c with b = v_k
+    c = np.einsum('nij,nij->ni', v, v)[:, :, None]
+    # |l|^2 <= hi2: t between the two roots of t^2 + 2bt + (c - hi2) = 0 (product <= 0).
+    d_hi = c - hi2
+    s_hi = np.sqrt(np.maximum(b * b - d_hi, 0.0))
+    with np.errstate(divide='ignore', invalid='ignore'):
+        # Stable roots: the one without cancellation, the other as product / root.
+        big_up = -b + s_hi
+        big_dn = -b - s_hi
+        up = np.where(b > 0.0, np.where(big_dn != 0.0, d_hi / big_dn, 0.0), big_up)
+        dn = np.where(b < 0.0, np.where(big_up != 0.0, d_hi / big_up, 0.0), big_dn)
+        up = np.min(up, axis=1)
+        dn = np.max(dn, axis=1)
+        if has_lo:
+            # |l|^2 >= lo2: the violating interval (r1, r2) lies on the side of -sign(b);
+            # its near end is the root nearest to 0. Tangency (disc <= 0) never limits.
+            d_lo = c - lo2
+            disc = b * b - d_lo
+            s_lo = np.sqrt(np.maximum(disc, 0.0))
+            sgn = np.where(b >= 0.0, 1.0, -1.0)
+            den = b + sgn * s_lo
+            near = np.where(den != 0.0, -d_lo / den, 0.0)
+            cross = disc > 0.0
+            up = np.minimum(up, np.min(np.where(cross & (b < 0.0), near, np.inf), axis=1))
+            dn = np.maximum(dn, np.max(np.where(cross & (b >= 0.0), near, -np.inf), axis=1))
+    return np.minimum(dn, 0.0), np.maximum(up, 0.0)
+
+
+def _angle_coefficients(poses: FloatArray, geometry: PlatformGeometry
+                        ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Return A, B, C (N, 6 actuators, 3 angles) with |l_i|^2 = A + B cos a + C sin a."""
+    a_c = geometry.upper_joints_platform_m
+    d = poses[:, None, 0:3] - geometry.lower_joints_base_m  # S - B_i, (N, 6, 3)
+    phi, theta, psi = poses[:, 3], poses[:, 4], poses[:, 5]
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, st = np.cos(theta), np.sin(theta)
+    cp, sp = np.cos(psi), np.sin(psi)
+    base = np.sum(a_c * a_c, axis=1) + np.einsum('nij,nij->ni', d, d)
+    dx, dy, dz = d[..., 0], d[..., 1], d[..., 2]
+    # w_z = Rz^T d (eq. 2-15 elementary rotations)
+    wzx = cp[:, None] * dx + sp[:, None] * dy
+    wzy = -sp[:, None] * dx + cp[:, None] * dy
+    wzz = dz
+    # roll: w = Ry^T Rz^T d, Rx(phi) A = [Ax, c Ay - s Az, s Ay + c Az]
+    wrx = ct[:, None] * wzx - st[:, None] * wzz
+    wry = wzy
+    wrz = st[:, None] * wzx + ct[:, None] * wzz
+    ax, ay, az = a_c[:, 0], a_c[:, 1], a_c[:, 2]
+    a_r = base + 2.0 * wrx * ax
+    b_r = 2.0 * (wry * ay + wrz * az)
+    c_r = 2.0 * (wrz * ay - wry * az)
+    # pitch: w = Rz^T d, u = Rx A, Ry(theta) u = [c ux + s uz, uy, -s ux + c uz]
+    ux = np.broadcast_to(ax, wzx.shape)
+    uy = cf[:, None] * ay - sf[:, None] * az
+    uz = sf[:, None] * ay + cf[:, None] * az
+    a_p = base + 2.0 * wzy * uy
+    b_p = 2.0 * (wzx * ux + wzz * uz)
+    c_p = 2.0 * (wzx * uz - wzz * ux)
+    # yaw: w = d, u = Ry Rx A, Rz(psi) u = [c ux - s uy, s ux + c uy, uz]
+    vx = ct[:, None] * ux + st[:, None] * uz
+    vy = uy
+    vz = -st[:, None] * ux + ct[:, None] * uz
+    a_y = base + 2.0 * dz * vz
+    b_y = 2.0 * (dx * vx + dy * vy)
+    c_y = 2.0 * (dy * vx - dx * vy)
+    return (np.stack([a_r, a_p, a_y], axis=-1), np.stack([b_r, b_p, b_y], axis=-1),
+            np.stack([c_r, c_p, c_y], axis=-1))
+
+
+def _angle_excursions(poses: FloatArray, geometry: PlatformGeometry, lo2: float,
+                      hi2: float, has_lo: bool) -> tuple[FloatArray, FloatArray]:
+    """Excursion range along roll, pitch, yaw; (down, up) each (N, 3), rad."""
+    a0, bc, cs = _angle_coefficients(poses, geometry)
+    amp = np.hypot(bc, cs)  # |l|^2 = a0 + amp cos(angle - offset)
+    phase = poses[:, None, 3:6] - np.arctan2(cs, bc)  # current angle - offset
+    two_pi = 2.0 * math.pi
+    up = np.full(amp.shape, np.inf)
+    dn = np.full(amp.shape, np.inf)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        kappa_hi = (hi2 - a0) / amp
+        kappa_lo = (lo2 - a0) / amp
+    # too long where cos(phase) > kappa_hi: the region (-acos, +acos) around phase 0
+    hit = (amp > 0.0) & (kappa_hi < 1.0)
+    g = np.arccos(np.clip(kappa_hi, -1.0, 1.0))
+    up = np.where(hit, _forward(-g - phase, two_pi), up)
+    dn = np.where(hit, _forward(phase - g, two_pi), dn)
+    if has_lo:
+        # too short where cos(phase) < kappa_lo: the region (acos, 2 pi - acos)
+        hit = (amp > 0.0) & (kappa_lo > -1.0)
+        g = np.arccos(np.clip(kappa_lo, -1.0, 1.0))
+        up = np.minimum(up, np.where(hit, _forward(g - phase, two_pi), np.inf))
+        dn = np.minimum(dn, np.where(hit, _forward(phase + g, two_pi), np.inf))
+    up = np.minimum(np.min(up, axis=1), ANGLE_CAP_RAD)
+    dn = np.minimum(np.min(dn, axis=1), ANGLE_CAP_RAD)
+    return -dn, up
+
+
+def _forward(x: FloatArray, period: float) -> FloatArray:
+    """Return x mod period in [0, period), treating tiny negative x (rounding) as 0."""
+    r = np.mod(x + _BEHIND_TOL_RAD, period) - _BEHIND_TOL_RAD
+    return np.maximum(r, 0.0)
+
+
+def _stroke_bounds(geometry: PlatformGeometry, stroke: float) -> tuple[float, float, bool]:
+    length = geometry.neutral_length_m
+    lo = length - stroke
+    return max(lo, 0.0) ** 2, (length + stroke) ** 2, lo > 0.0
+
+
+def dynamic_limits_reference(poses: ArrayLike, geometry: PlatformGeometry,
+                             stroke_m: float | None = None) -> LimitsResult:
+    """Exact limits in plain numpy (the reference the numba kernel is tested against).
+
+    Same contract as :func:`dynamic_limits`.
+    """
+    arr, single, stroke = _prepare(poses, geometry, stroke_m)
+    lo2, hi2, has_lo = _stroke_bounds(geometry, stroke)
+    finite = np.all(np.isfinite(arr), axis=1)
+    safe = np.where(finite[:, None], arr, 0.0)
+    from motion_cueing.kinematics import actuator_vectors
+    v = actuator_vectors(safe, geometry)
+    ext = np.sqrt(np.einsum('nij,nij->ni', v, v)) - geometry.neutral_length_m
+    feasible = finite & np.all(np.abs(ext) <= stroke, axis=1)
+    t_dn, t_up = _translation_excursions(v, lo2, hi2, has_lo)
+    a_dn, a_up = _angle_excursions(safe, geometry, lo2, hi2, has_lo)
+    lower = safe + np.concatenate([t_dn, a_dn], axis=1)
+    upper = safe + np.concatenate([t_up, a_up], axis=1)
+    lower[~feasible] = np.nan
+    upper[~feasible] = np.nan
+    return _finish(lower, upper, feasible, single)
+
+
+def dynamic_limits(poses: ArrayLike, geometry: PlatformGeometry,
+                   stroke_m: float | None = None) -> LimitsResult:
+    """Return the exact single-DOF workspace limits of every pose sample.
+
+    ``poses`` (N, 6) or (6,): ``[x, y, z, roll, pitch, yaw]`` in m / rad,
+    motion_base_ned. ``stroke_m``: half stroke S the extensions must respect
+    (default ``geometry.usable_stroke_m``). For each sample and DOF, ``lower`` /
+    ``upper`` are the smallest / largest value that DOF can take with the other
+    five held fixed before any extension (eq. 2-70) leaves ``[-S, +S]``, in the
+    connected range containing the current value; angles are capped at +-pi from
+    the current value; NaN where the pose is outside the stroke or non-finite.
+    Raises :class:`LimitsError` for a bad shape or stroke.
+    """
+    return dynamic_limits_reference(poses, geometry, stroke_m)
