@@ -19,10 +19,13 @@ export NUMBA_CACHE_DIR := $(CURDIR)/$(OUT)/numba_cache
 # A domain of its own for this make run unless the caller chose one.
 export ROS_DOMAIN_ID ?= $(shell echo $$(( ( $$$$ % 90 ) + 5 )))
 
+# Found only when needed (lazy '='): a working 3.12 on PATH, else in pyenv.
+PY312 = $(shell scripts/find_python312.sh 2>/dev/null)
+
 $(STAMP): requirements.txt requirements-test.txt setup.py package.xml
-	@PY312=$$(scripts/find_python312.sh) || exit 1; \
-	if [ ! -x $(PY) ] || ! $(PY) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 12))'; then \
-	  echo "creating $(VENV) with $$PY312"; rm -rf $(VENV); $$PY312 -m venv $(VENV) || exit 1; \
+	$(if $(PY312),,$(error no Python 3.12 interpreter found (looked on PATH and in pyenv): install Python 3.12 and retry))
+	@if [ ! -x $(PY) ] || ! $(PY) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 12))'; then \
+	  echo "creating $(VENV) with $(PY312)"; rm -rf $(VENV); $(PY312) -m venv $(VENV) || exit 1; \
 	fi
 	$(PY) -m pip install -q --disable-pip-version-check -r requirements.txt -r requirements-test.txt
 	$(PY) -m pip install -q --disable-pip-version-check --no-deps -e .
