@@ -1,0 +1,202 @@
+# Copyright 2026 The motion_cueing authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Offline closed loop of the motion system (seed Fig. 2.5 / 3.9), without ROS.
+
+test signal -> :meth:`CueingPipeline.step` (input, cueing, actuator extension
+transformation) -> :class:`ActuatorModel` (eq. 2-73) -> inverse transformation
+(``kinematics.solve_poses``, seed 3.3.1, warm-started from the previous pose).
+
+Timing: sample k is at ``t_k = k / rate_hz``; its output is ``step(u_k, 1 / rate_hz)``
+(every step, the first included, integrates the new sample over one period), and
+the actuators then move for one period under that command. A node stepping with
+the same dt over the same inputs reproduces the commands exactly.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, fields
+import math
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from motion_cueing.actuator_model import ActuatorModel
+from motion_cueing.cueing import CueingPipeline, GAIN_NAMES
+from motion_cueing.kinematics import solve_poses
+from motion_cueing.params import DOF_NAMES, MotionCueingParams
+from motion_cueing.signals import case_signal, FlightSignal
+
+FloatArray = NDArray[np.float64]
+
+
+class SimulationError(ValueError):
+    """The simulation cannot run with these arguments."""
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """
+    Every signal of one offline run, one row per sample (N samples).
+
+    time_s (N,); f_cg, f_centroid, f_scaled, a_inertial (N, 3) m/s^2 (body FRD, body
+    FRD, body FRD, motion_base_ned); omega_body, omega_scaled, euler_rates_input
+    (N, 3) rad/s; platform_acceleration (N, 3) [Xdd, Ydd, Zdd] m/s^2; pose_command,
+    pose (N, 6) [x, y, z, roll, pitch, yaw] m, rad (pose: from the simulated
+    actuators by the inverse transformation, NaN where it did not converge);
+    extensions_command, extensions_feedback (N, 6) m; tilt_target (N, 2) [roll,
+    pitch] rad; gains (N, 6) in ``GAIN_NAMES`` order; clamped (N, 6) bool;
+    fk_converged (N,) bool.
+    """
+
+    name: str
+    rate_hz: float
+    command_stroke_m: float
+    time_s: FloatArray
+    f_cg: FloatArray
+    omega_body: FloatArray
+    f_centroid: FloatArray
+    f_scaled: FloatArray
+    omega_scaled: FloatArray
+    a_inertial: FloatArray
+    euler_rates_input: FloatArray
+    platform_acceleration: FloatArray
+    pose_command: FloatArray
+    extensions_command: FloatArray
+    extensions_feedback: FloatArray
+    pose: FloatArray
+    tilt_target: FloatArray
+    gains: FloatArray
+    clamped: NDArray[np.bool_]
+    fk_converged: NDArray[np.bool_]
+
+
+def run_signal(params: MotionCueingParams, signal: FlightSignal, rate_hz: float,
+               duration_s: float, command_stroke_m: float | None = None, *,
+               name: str = 'signal') -> SimulationResult:
+    """
+    Run the closed loop on ``signal`` for ``duration_s`` at ``rate_hz``.
+
+    ``command_stroke_m``: half stroke of the command clamp (None: usable stroke).
+    """
+    if not (math.isfinite(rate_hz) and rate_hz > 0.0):
+        raise SimulationError(f'rate_hz must be > 0, got {rate_hz}')
+    if not (math.isfinite(duration_s) and duration_s > 0.0):
+        raise SimulationError(f'duration_s must be > 0, got {duration_s}')
+    n = int(round(duration_s * rate_hz))
+    if n < 1:
+        raise SimulationError('duration_s is shorter than one sample')
+    dt = 1.0 / rate_hz
+    t = np.arange(n) / rate_hz
+    f_cg, omega = signal(t)
+    pipeline = CueingPipeline(params, command_stroke_m=command_stroke_m)
+    geometry = params.platform
+    actuators = ActuatorModel(geometry, pipeline.quiescent_extensions_m)
+
+    def buf(width: int) -> FloatArray:
+        return np.zeros((n, width))
+
+    rec = {k: buf(3) for k in ('f_centroid', 'f_scaled', 'omega_scaled', 'a_inertial',
+                               'euler_rates_input', 'platform_acceleration')}
+    rec.update({k: buf(6) for k in ('pose_command', 'extensions_command',
+                                    'extensions_feedback', 'pose', 'gains')})
+    tilt = buf(2)
+    clamped = np.zeros((n, 6), dtype=bool)
+    converged = np.zeros(n, dtype=bool)
+    pose_prev = np.zeros(6)
+    for k in range(n):
+        out = pipeline.step(f_cg[k], omega[k], dt)
+        ext_fb = actuators.step(out.extensions_command_m, dt)
+        sol = solve_poses(ext_fb, geometry, initial_pose=pose_prev)
+        rec['f_centroid'][k] = out.f_centroid_mps2
+        rec['f_scaled'][k] = out.f_scaled_mps2
+        rec['omega_scaled'][k] = out.omega_scaled_radps
+        rec['a_inertial'][k] = out.a_inertial_mps2
+        rec['euler_rates_input'][k] = out.euler_rates_input_radps
+        rec['platform_acceleration'][k] = out.platform_acceleration_mps2
+        rec['pose_command'][k] = out.pose_command
+        rec['extensions_command'][k] = out.extensions_command_m
+        rec['extensions_feedback'][k] = ext_fb
+        rec['pose'][k] = sol.pose
+        rec['gains'][k] = out.gains
+        tilt[k] = out.tilt_target_rad
+        clamped[k] = out.extensions_clamped
+        converged[k] = bool(sol.converged)
+        if converged[k]:
+            pose_prev = sol.pose
+    return SimulationResult(name=name, rate_hz=float(rate_hz),
+                            command_stroke_m=pipeline.command_stroke_m, time_s=t,
+                            f_cg=f_cg, omega_body=omega, tilt_target=tilt, clamped=clamped,
+                            fk_converged=converged, **rec)
+
+
+def run_case(params: MotionCueingParams, case_name: str, *,
+             duration_s: float | None = None) -> SimulationResult:
+    """
+    Run seed test case ``case_name`` ('1', '1A', '1B') at the case rate.
+
+    ``duration_s`` overrides the case duration. Unknown names raise ``ParamsError``.
+    """
+    case = params.case(case_name)
+    stroke = case.command_stroke_m if case.command_stroke_m > 0.0 else None
+    return run_signal(params, case_signal(case, params), case.rate_hz,
+                      case.duration_s if duration_s is None else float(duration_s),
+                      stroke, name=case.name)
+
+
+_AXES = ('x', 'y', 'z')
+_POSE_UNITS = ('m', 'm', 'm', 'rad', 'rad', 'rad')
+
+
+def csv_columns() -> list[str]:
+    """Return the column names of :func:`write_csv`, units in the names."""
+    cols = ['time_s']
+    for field_name, unit in (('f_cg', 'mps2'), ('omega_body', 'radps'),
+                             ('f_centroid', 'mps2'), ('f_scaled', 'mps2'),
+                             ('omega_scaled', 'radps'), ('a_inertial', 'mps2')):
+        cols += [f'{field_name}_{ax}_{unit}' for ax in _AXES]
+    cols += [f'euler_rate_input_{d}_radps' for d in ('roll', 'pitch', 'yaw')]
+    cols += [f'platform_acceleration_{ax}_mps2' for ax in _AXES]
+    for field_name in ('pose_command', 'pose'):
+        cols += [f'{field_name}_{d}_{u}' for d, u in zip(DOF_NAMES, _POSE_UNITS)]
+    cols += ['tilt_target_roll_rad', 'tilt_target_pitch_rad']
+    cols += [f'extension_command_{i}_m' for i in range(1, 7)]
+    cols += [f'extension_feedback_{i}_m' for i in range(1, 7)]
+    cols += [f'clamped_{i}' for i in range(1, 7)]
+    cols += [f'gain_{g}' for g in GAIN_NAMES]
+    cols += ['fk_converged']
+    return cols
+
+
+def result_table(result: SimulationResult) -> FloatArray:
+    """Return every signal as one (N, len(csv_columns())) array (booleans as 0/1)."""
+    parts = [result.time_s[:, None], result.f_cg, result.omega_body, result.f_centroid,
+             result.f_scaled, result.omega_scaled, result.a_inertial,
+             result.euler_rates_input, result.platform_acceleration, result.pose_command,
+             result.pose, result.tilt_target, result.extensions_command,
+             result.extensions_feedback, result.clamped.astype(np.float64), result.gains,
+             result.fk_converged.astype(np.float64)[:, None]]
+    return np.hstack(parts)
+
+
+def write_csv(result: SimulationResult, path: str | Path) -> Path:
+    """Write every signal of ``result`` to ``path`` (one header row); return the path."""
+    path = Path(path)
+    table = result_table(result)
+    cols = csv_columns()
+    assert table.shape[1] == len(cols)
+    bool_cols = {i for i, c in enumerate(cols) if c.startswith('clamped_')
+                 or c == 'fk_converged'}
+    with path.open('w', newline='') as fh:
+        writer = csv.writer(fh)
+        writer.writerow(cols)
+        for row in table:
+            writer.writerow([str(int(v)) if i in bool_cols else repr(float(v))
+                             for i, v in enumerate(row)])
+    return path
+
+
+__all__ = ['SimulationError', 'SimulationResult', 'run_case', 'run_signal', 'write_csv',
+           'csv_columns', 'result_table', 'fields']
