@@ -1,0 +1,181 @@
+# Copyright 2026 The motion_cueing authors
+# SPDX-License-Identifier: Apache-2.0
+"""Shared node plumbing: the flat parameter set, QoS for 1 kHz streams, executors, main().
+
+Every node declares the whole flat parameter set of ``config/motion_cueing.yaml``
+(typed by its defaults) so that ``--ros-args --params-file FILE -p key:=value``
+works for any of them, and builds :class:`~motion_cueing.params.MotionCueingParams`
+from the declared values.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any, Callable, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from motion_cueing.params import (default_flat_parameters, MotionCueingParams, params_from_flat,
+                                  ParamsError)
+
+# Topic names (relative; INTERFACES.md and the brief's diagnostic topics).
+IMU_TOPIC = 'aircraft/imu'
+ANGULAR_ACCELERATION_TOPIC = 'aircraft/angular_acceleration'
+ACTUATOR_COMMAND_TOPIC = 'motion/actuator_command'
+PLATFORM_COMMAND_TOPIC = 'motion/platform_command'
+ACTUATOR_FEEDBACK_TOPIC = 'motion/actuator_feedback'
+PLATFORM_POSE_TOPIC = 'motion/platform_pose'
+WORKSPACE_LIMITS_TOPIC = 'motion/workspace_limits'
+DIAG_CENTROID_TOPIC = 'motion/diagnostics/centroid_specific_force'
+DIAG_SCALED_TOPIC = 'motion/diagnostics/scaled_input'
+DIAG_INERTIAL_TOPIC = 'motion/diagnostics/inertial_acceleration'
+DIAG_PLATFORM_ACC_TOPIC = 'motion/diagnostics/platform_acceleration'
+DIAG_TILT_TOPIC = 'motion/diagnostics/tilt_target'
+DIAG_GAINS_TOPIC = 'motion/diagnostics/adaptive_gains'
+DIAG_CUEING_STATE_TOPIC = 'motion/diagnostics/cueing_state'
+DIAG_IK_TOPIC = 'motion/diagnostics/inverse_kinematics'
+
+#: Every topic of this package with its message type, as rosbag2 names them.
+TOPIC_TYPES: dict[str, str] = {
+    IMU_TOPIC: 'sensor_msgs/msg/Imu',
+    ANGULAR_ACCELERATION_TOPIC: 'geometry_msgs/msg/Vector3Stamped',
+    ACTUATOR_COMMAND_TOPIC: 'sensor_msgs/msg/JointState',
+    PLATFORM_COMMAND_TOPIC: 'geometry_msgs/msg/PoseStamped',
+    ACTUATOR_FEEDBACK_TOPIC: 'sensor_msgs/msg/JointState',
+    PLATFORM_POSE_TOPIC: 'geometry_msgs/msg/PoseStamped',
+    WORKSPACE_LIMITS_TOPIC: 'sensor_msgs/msg/JointState',
+    DIAG_CENTROID_TOPIC: 'geometry_msgs/msg/Vector3Stamped',
+    DIAG_SCALED_TOPIC: 'sensor_msgs/msg/Imu',
+    DIAG_INERTIAL_TOPIC: 'geometry_msgs/msg/Vector3Stamped',
+    DIAG_PLATFORM_ACC_TOPIC: 'geometry_msgs/msg/Vector3Stamped',
+    DIAG_TILT_TOPIC: 'geometry_msgs/msg/Vector3Stamped',
+    DIAG_GAINS_TOPIC: 'sensor_msgs/msg/JointState',
+    DIAG_CUEING_STATE_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
+    DIAG_IK_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
+}
+
+DEFAULT_QOS_DEPTH = 500
+
+
+class NodeConfigError(ValueError):
+    """A node parameter is invalid (beyond what MotionCueingParams checks)."""
+
+
+class OneLineArgumentParser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line on stderr and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        """Print ``prog: error: message`` as one line and exit 2."""
+        print(f'{self.prog}: error: {message}', file=sys.stderr)
+        raise SystemExit(2)
+
+
+def nominal_step_s(t_ns: int, last_t_ns: int | None, rate_hz: float, *,
+                   snap_tolerance_s: float = 1e-6, clamp_factor: float = 4.0) -> float:
+    """Return the integration step for an input stamped ``t_ns`` after ``last_t_ns``.
+
+    The first input (``last_t_ns is None``) uses 1/rate_hz. Integer-nanosecond
+    stamps cannot represent 1/rate_hz exactly (1/15 s), so a stamp difference within
+    ``snap_tolerance_s`` of 1/rate_hz is taken as exactly 1/rate_hz: a nominal-rate
+    input then gives the offline simulation's numbers bit for bit. Other steps are
+    clamped to [1/(clamp_factor rate_hz), clamp_factor/rate_hz] (a stall or a gap
+    must not make one huge integration step).
+    """
+    nominal = 1.0 / rate_hz
+    if last_t_ns is None:
+        return nominal
+    dt = (t_ns - last_t_ns) * 1e-9
+    if abs(dt - nominal) <= snap_tolerance_s:
+        return nominal
+    return min(max(dt, nominal / clamp_factor), nominal * clamp_factor)
+
+
+def stream_qos(depth: int = DEFAULT_QOS_DEPTH) -> QoSProfile:
+    """Return the QoS of every data stream: reliable, volatile, keep last ``depth``.
+
+    A depth of a few hundred rides out the 10 .. 150 ms stalls of this VM at 1 kHz
+    (ENVIRONMENT.md) without dropping messages.
+    """
+    if depth < 1:
+        raise NodeConfigError(f'qos_depth must be >= 1, got {depth}')
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(depth),
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def _plain(value: Any) -> Any:
+    """Return a parameter value as the plain Python type params_from_flat expects."""
+    if isinstance(value, (list, tuple)) or type(value).__name__ == 'array':
+        return list(value)
+    return value
+
+
+def declare_motion_cueing_parameters(node: Node, overrides: dict[str, Any] | None = None
+                                     ) -> MotionCueingParams:
+    """Declare the flat parameter set on ``node`` and return the typed parameters.
+
+    ``overrides`` replace the packaged defaults as declaration defaults (the
+    simulator uses it to set e.g. the case rate); ROS parameter overrides from the
+    command line or a params file still win. Raises ParamsError.
+    """
+    flat = default_flat_parameters()
+    flat.update(overrides or {})
+    values: dict[str, Any] = {}
+    for key, default in flat.items():
+        try:
+            values[key] = _plain(node.declare_parameter(key, default).value)
+        except Exception as exc:  # noqa: BLE001 - rclpy raises several types here
+            raise ParamsError(f'parameter {key}: {exc}') from None
+    return params_from_flat(values, source=f'node {node.get_name()}')
+
+
+def declare(node: Node, name: str, default: Any) -> Any:
+    """Declare one node-specific parameter and return its value (one-line errors)."""
+    try:
+        return _plain(node.declare_parameter(name, default).value)
+    except Exception as exc:  # noqa: BLE001 - rclpy raises several types here
+        raise NodeConfigError(f'parameter {name}: {exc}') from None
+
+
+def make_executor(context: rclpy.context.Context | None = None, *, events: bool = True
+                  ) -> rclpy.executors.Executor:
+    """Return the EventsExecutor (low CPU at 1 kHz), or a SingleThreadedExecutor."""
+    if events:
+        try:
+            from rclpy.experimental import EventsExecutor
+            return EventsExecutor(context=context)
+        except Exception:  # noqa: BLE001 - experimental API: fall back quietly
+            pass
+    return SingleThreadedExecutor(context=context)
+
+
+def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
+    """Run one node as a console script (Jazzy pattern); return the exit status.
+
+    Configuration errors become one line on stderr and status 2.
+    """
+    rclpy.init(args=list(args) if args is not None else None)
+    node = None
+    status = 0
+    try:
+        node = factory()
+        executor = make_executor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ParamsError, NodeConfigError, ValueError) as exc:
+        print(f'{type(exc).__name__}: {exc}', file=sys.stderr)
+        status = 2
+    finally:
+        if node is not None:
+            close = getattr(node, 'close', None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status

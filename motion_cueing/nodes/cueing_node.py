@@ -1,0 +1,285 @@
+# Copyright 2026 The motion_cueing authors
+# SPDX-License-Identifier: Apache-2.0
+"""Cueing node: aircraft/imu -> actuator and platform commands (seed 2.2, Fig. 2.x).
+
+One :meth:`motion_cueing.cueing.CueingPipeline.step` per valid input message
+(input transform 2.2.1, scaling 2.2.2.1, frame transformations 2.2.2.2, adaptive
+washout 2.2.2.3 integrated by Adams-Bashforth-Moulton 2.2.2.4, actuator extension
+transformation 2.2.3), the step size taken from the message stamps, so the same
+input sequence gives the same commands as :mod:`motion_cueing.simulation`.
+
+Safety logic (states on motion/diagnostics/cueing_state):
+
+- ``engaged``: valid input arrives; every output answers one input, with its stamp.
+- ``settling``: no valid input for ``stale_timeout_s``; a timer at rate_hz fades
+  the last valid input linearly to level flight (f = (0, 0, -g), omega = 0) over
+  ``fade_time_s`` and keeps stepping, so the washout returns the platform
+  smoothly to the quiescent pose; these commands carry the node's clock.
+- ``neutral``: settled (pose command within ``neutral_tolerance`` of the null pose)
+  or no input yet; no commands are published (the platform holds the quiescent
+  command), the state is still reported.
+- ``fault``: the filter state became non-finite; it is reset to the quiescent
+  state, nothing non-finite is ever published, and valid input re-engages.
+
+Input messages with a non-finite or implausible value or a stamp that does not move
+forward are rejected and counted; extensions are always within the stroke.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, Sequence
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, Vector3Stamped
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, JointState
+
+from motion_cueing.kinematics import clamp_extensions
+from motion_cueing.nodes import msgs
+from motion_cueing.nodes.common import (ACTUATOR_COMMAND_TOPIC, ANGULAR_ACCELERATION_TOPIC,
+                                        declare, declare_motion_cueing_parameters,
+                                        DEFAULT_QOS_DEPTH, DIAG_CENTROID_TOPIC,
+                                        DIAG_CUEING_STATE_TOPIC, DIAG_GAINS_TOPIC,
+                                        DIAG_INERTIAL_TOPIC, DIAG_PLATFORM_ACC_TOPIC,
+                                        DIAG_SCALED_TOPIC, DIAG_TILT_TOPIC, IMU_TOPIC,
+                                        nominal_step_s, NodeConfigError,
+                                        PLATFORM_COMMAND_TOPIC, run_node, stream_qos)
+
+STATES = ('engaged', 'settling', 'neutral', 'fault')
+_LEVEL = {'engaged': 'ok', 'settling': 'warn', 'neutral': 'ok', 'fault': 'error'}
+
+
+class CueingNode(Node):
+    """Run the cueing pipeline on aircraft/imu and publish commands and diagnostics."""
+
+    def __init__(self, *, flat_overrides: dict[str, Any] | None = None,
+                 **node_kwargs: Any) -> None:
+        super().__init__('cueing_node', **node_kwargs)
+        from motion_cueing.cueing import (CueingInputError, CueingPipeline, CueingStateError,
+                                          GAIN_NAMES)
+
+        self._input_error = CueingInputError
+        self._state_error = CueingStateError
+        self._gain_names = GAIN_NAMES
+        self.params = p = declare_motion_cueing_parameters(self, flat_overrides)
+        rate_hz = p.rate_hz
+        depth = declare(self, 'qos_depth', DEFAULT_QOS_DEPTH)
+        stale = float(declare(self, 'stale_timeout_s', 0.0))
+        # Default: 5 frames, but never below 0.25 s (the VM stalls up to 150 ms).
+        self.stale_timeout_s = stale if stale > 0.0 else max(5.0 / rate_hz, 0.25)
+        self.fade_time_s = float(declare(self, 'fade_time_s', 1.0))
+        self.neutral_tolerance = float(declare(self, 'neutral_tolerance', 1e-3))
+        self.max_f_mps2 = float(declare(self, 'max_specific_force_mps2', 100.0))
+        self.max_rate_radps = float(declare(self, 'max_rate_radps', 10.0))
+        self.max_omega_dot = float(declare(self, 'max_angular_acceleration_radps2', 100.0))
+        age = float(declare(self, 'angular_acceleration_max_age_s', 0.0))
+        self._omega_dot_max_age_ns = int(1e9 * (age if age > 0.0 else 1.5 / rate_hz))
+        self._dt_factor = float(declare(self, 'dt_clamp_factor', 4.0))
+        self._snap_s = float(declare(self, 'dt_snap_tolerance_s', 1e-6))
+        stroke = float(declare(self, 'command_stroke_m', 0.0))  # 0: usable stroke
+        self._diagnostics = bool(declare(self, 'publish_diagnostics', True))
+        self._state_period_s = float(declare(self, 'state_period_s', 0.1))
+        for name in ('fade_time_s', 'neutral_tolerance', 'max_f_mps2', 'max_rate_radps',
+                     'max_omega_dot'):
+            if not getattr(self, name) > 0.0:
+                raise NodeConfigError(f'{name} must be > 0')
+        if self._dt_factor < 1.0 or stroke < 0.0:
+            raise NodeConfigError('need dt_clamp_factor >= 1 and command_stroke_m >= 0')
+        self.command_stroke_m = (min(stroke, p.platform.stroke_m) if stroke > 0.0
+                                 else p.platform.usable_stroke_m)
+        self.pipeline = CueingPipeline(p, command_stroke_m=self.command_stroke_m)
+        self._nominal_dt_s = 1.0 / rate_hz
+        self._level_f = np.array([0.0, 0.0, -p.gravity_mps2])
+
+        self.state = 'neutral'
+        self.counters = {'steps': 0, 'rejected_messages': 0, 'rejected_non_finite': 0,
+                         'rejected_implausible': 0, 'rejected_stamp': 0,
+                         'rejected_angular_acceleration': 0, 'clamped_commands': 0,
+                         'clamped_actuator_samples': 0, 'stale_events': 0, 'faults': 0,
+                         'settling_steps': 0}
+        self.last_reject_reason = ''
+        self.last_dt_s = float('nan')
+        self._last_t_ns: int | None = None  # stamp of the last accepted input
+        self._last_valid_mono = -math.inf
+        self._last_f = self._level_f.copy()
+        self._last_w = np.zeros(3)
+        self._fade = 1.0
+        self._omega_dot: tuple[int, np.ndarray] | None = None
+        self._last_state_pub = -math.inf
+
+        qos = stream_qos(depth)
+        self._cmd_pub = self.create_publisher(JointState, ACTUATOR_COMMAND_TOPIC, qos)
+        self._pose_pub = self.create_publisher(PoseStamped, PLATFORM_COMMAND_TOPIC, qos)
+        self._centroid_pub = self.create_publisher(Vector3Stamped, DIAG_CENTROID_TOPIC, qos)
+        self._scaled_pub = self.create_publisher(Imu, DIAG_SCALED_TOPIC, qos)
+        self._inertial_pub = self.create_publisher(Vector3Stamped, DIAG_INERTIAL_TOPIC, qos)
+        self._acc_pub = self.create_publisher(Vector3Stamped, DIAG_PLATFORM_ACC_TOPIC, qos)
+        self._tilt_pub = self.create_publisher(Vector3Stamped, DIAG_TILT_TOPIC, qos)
+        self._gains_pub = self.create_publisher(JointState, DIAG_GAINS_TOPIC, qos)
+        self._state_pub = self.create_publisher(DiagnosticArray, DIAG_CUEING_STATE_TOPIC, qos)
+        self.create_subscription(Imu, IMU_TOPIC, self._on_imu, qos)
+        self.create_subscription(Vector3Stamped, ANGULAR_ACCELERATION_TOPIC,
+                                 self._on_angular_acceleration, qos)
+        self._timer = self.create_timer(self._nominal_dt_s, self._on_timer)
+
+    # ------------------------------------------------------------------ input
+
+    def _reject(self, kind: str, reason: str) -> None:
+        self.counters['rejected_messages'] += 1
+        self.counters[kind] += 1
+        self.last_reject_reason = reason
+        self.get_logger().warning(f'input rejected: {reason}', throttle_duration_sec=1.0)
+        self._publish_state(self._last_t_ns or self.get_clock().now().nanoseconds, force=True)
+
+    def _check(self, t_ns: int, f: np.ndarray, w: np.ndarray) -> tuple[str, str] | None:
+        if not (np.all(np.isfinite(f)) and np.all(np.isfinite(w))):
+            return 'rejected_non_finite', 'non-finite value'
+        if np.max(np.abs(f)) > self.max_f_mps2:
+            return 'rejected_implausible', f'|f| > {self.max_f_mps2} m/s^2'
+        if np.max(np.abs(w)) > self.max_rate_radps:
+            return 'rejected_implausible', f'|rate| > {self.max_rate_radps} rad/s'
+        if self._last_t_ns is not None and t_ns <= self._last_t_ns:
+            return 'rejected_stamp', 'stamp does not move forward'
+        return None
+
+    def _on_angular_acceleration(self, msg: Vector3Stamped) -> None:
+        t_ns, omega_dot = msgs.vector3_arrays(msg)
+        if not np.all(np.isfinite(omega_dot)) or np.max(np.abs(omega_dot)) > self.max_omega_dot:
+            self.counters['rejected_angular_acceleration'] += 1
+            return
+        self._omega_dot = (t_ns, omega_dot)
+
+    def _fresh_omega_dot(self, t_ns: int) -> np.ndarray | None:
+        if self._omega_dot is None:
+            return None
+        age_ns = t_ns - self._omega_dot[0]
+        return self._omega_dot[1] if 0 <= age_ns <= self._omega_dot_max_age_ns else None
+
+    def _on_imu(self, msg: Imu) -> None:
+        t_ns, f, w = msgs.imu_arrays(msg)
+        bad = self._check(t_ns, f, w)
+        if bad is not None:
+            self._reject(*bad)
+            return
+        resumed = self.state != 'engaged'
+        # After settling the filter ran on the node's clock: restart the stamp chain.
+        last = None if resumed else self._last_t_ns
+        dt_s = nominal_step_s(t_ns, last, self.params.rate_hz,
+                              snap_tolerance_s=self._snap_s, clamp_factor=self._dt_factor)
+        try:
+            out = self.pipeline.step(f, w, dt_s, self._fresh_omega_dot(t_ns))
+        except self._input_error as exc:
+            self._reject('rejected_non_finite', str(exc))
+            return
+        except self._state_error:
+            self._fault(t_ns)
+            return
+        self._last_t_ns = t_ns
+        self._last_valid_mono = time.monotonic()
+        self._last_f, self._last_w = f, w
+        self.last_dt_s = dt_s
+        self.counters['steps'] += 1
+        if self._publish(out, t_ns):
+            self._set_state('engaged', t_ns)
+
+    # ----------------------------------------------------------------- output
+
+    def _publish(self, out: Any, t_ns: int) -> bool:
+        """Publish one step's outputs; return False (fault) if anything is non-finite."""
+        ext_m = np.asarray(out.extensions_command_m, dtype=np.float64)
+        pose = np.asarray(out.pose_command, dtype=np.float64)
+        if not (np.all(np.isfinite(ext_m)) and np.all(np.isfinite(pose))
+                and self.pipeline.state_is_finite):
+            self._fault(t_ns)
+            return False
+        # The pipeline clamps already; clamp again so no bug can exceed the stroke.
+        ext_m, hit = clamp_extensions(ext_m, self.command_stroke_m)
+        clamped = np.asarray(out.extensions_clamped, dtype=bool) | hit
+        if np.any(clamped):
+            self.counters['clamped_commands'] += 1
+            self.counters['clamped_actuator_samples'] += int(np.count_nonzero(clamped))
+        self._cmd_pub.publish(msgs.joint_state_msg(t_ns, msgs.ACTUATOR_NAMES, ext_m))
+        self._pose_pub.publish(msgs.pose_msg(t_ns, pose))
+        if self._diagnostics:
+            base, body = msgs.BASE_FRAME, msgs.BODY_FRAME
+            self._centroid_pub.publish(msgs.vector3_msg(t_ns, out.f_centroid_mps2, body))
+            scaled = msgs.imu_msg(t_ns, out.f_scaled_mps2, out.omega_scaled_radps, body)
+            self._scaled_pub.publish(scaled)
+            self._inertial_pub.publish(msgs.vector3_msg(t_ns, out.a_inertial_mps2, base))
+            self._acc_pub.publish(msgs.vector3_msg(t_ns, out.platform_acceleration_mps2, base))
+            tilt = np.asarray(out.tilt_target_rad, dtype=np.float64)
+            self._tilt_pub.publish(msgs.vector3_msg(t_ns, (tilt[0], tilt[1], 0.0), base))
+            gains = msgs.joint_state_msg(t_ns, self._gain_names, out.gains, body)
+            self._gains_pub.publish(gains)
+        self._publish_state(t_ns)
+        return True
+
+    def _fault(self, t_ns: int) -> None:
+        self.counters['faults'] += 1
+        self.get_logger().error('cueing state not finite: reset to the quiescent state')
+        self.pipeline.reset()
+        self._last_t_ns = None
+        self._set_state('fault', t_ns)
+
+    def _set_state(self, state: str, t_ns: int) -> None:
+        if state != self.state:
+            self.state = state
+            self._publish_state(t_ns, force=True)
+
+    def _publish_state(self, t_ns: int, *, force: bool = False) -> None:
+        now = time.monotonic()
+        if not force and now - self._last_state_pub < self._state_period_s:
+            return
+        self._last_state_pub = now
+        values: dict[str, object] = dict(self.counters)
+        values.update(last_dt_s=self.last_dt_s, last_reject_reason=self.last_reject_reason,
+                      input_age_s=now - self._last_valid_mono,
+                      stale_timeout_s=self.stale_timeout_s,
+                      command_stroke_m=self.command_stroke_m)
+        self._state_pub.publish(msgs.diagnostic_msg(t_ns, 'cueing', _LEVEL[self.state],
+                                                    self.state, values))
+
+    # ------------------------------------------------------------------ timer
+
+    def _on_timer(self) -> None:
+        now_ns = self.get_clock().now().nanoseconds
+        stale = time.monotonic() - self._last_valid_mono > self.stale_timeout_s
+        if self.state == 'engaged' and stale:
+            self.counters['stale_events'] += 1
+            self._fade = 0.0
+            self._set_state('settling', now_ns)
+        elif self.state == 'fault':
+            self._fade = 1.0
+            self._set_state('settling', now_ns)
+        if self.state != 'settling':
+            self._publish_state(now_ns)
+            return
+        # Fade the last valid input linearly to level flight, one nominal step a tick.
+        self._fade = min(1.0, self._fade + self._nominal_dt_s / self.fade_time_s)
+        a = self._fade
+        f = (1.0 - a) * self._last_f + a * self._level_f
+        w = (1.0 - a) * self._last_w
+        try:
+            out = self.pipeline.step(f, w, self._nominal_dt_s, None)
+        except (self._input_error, self._state_error):
+            self._fault(now_ns)
+            return
+        self.counters['settling_steps'] += 1
+        self.last_dt_s = self._nominal_dt_s
+        if not self._publish(out, now_ns):
+            return
+        if a >= 1.0 and np.max(np.abs(np.asarray(out.pose_command))) <= self.neutral_tolerance:
+            self._last_t_ns = None  # a restarted publisher may begin a new time base
+            self._set_state('neutral', now_ns)
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Run the cueing node (console script ``cueing_node``)."""
+    return run_node(CueingNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

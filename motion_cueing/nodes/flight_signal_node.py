@@ -1,0 +1,187 @@
+# Copyright 2026 The motion_cueing authors
+# SPDX-License-Identifier: Apache-2.0
+"""Flight-signal publisher: the seed's test signals on aircraft/imu (seed 3.4.2, eq. 3-17).
+
+``signal:=case`` plays test case ``case`` (1, 1A, 1B: the surge pulse of eq. 3-17
+at the case rate, for the case duration); ``signal:=pulse|step|sine`` plays a
+generic signal on ``channel`` (f_x, f_y, f_z, p, q, r) through
+:func:`motion_cueing.signals.generic_signal`. Sample k carries the stamp
+``scenario start + k / rate`` (the start being the node's clock when publishing
+begins); ``time_scale`` > 1 publishes faster than real time with the same stamps.
+Publishing starts once ``wait_for_subscribers`` subscriptions have matched (plus
+``settle_s``), because the first messages after a match can be lost. After the
+duration the node stops (``end_behavior:=stop``; the console script then exits)
+or keeps publishing level flight (``end_behavior:=level``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, Sequence
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.task import Future
+from sensor_msgs.msg import Imu
+
+from motion_cueing.nodes import msgs
+from motion_cueing.nodes.common import (declare, declare_motion_cueing_parameters,
+                                        DEFAULT_QOS_DEPTH, IMU_TOPIC, make_executor,
+                                        NodeConfigError, stream_qos)
+from motion_cueing.params import ParamsError
+
+SIGNAL_KINDS = ('case', 'pulse', 'step', 'sine')
+
+
+class FlightSignalNode(Node):
+    """Publish a test signal on aircraft/imu with scenario stamps."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__('flight_signal_node', **node_kwargs)
+        from motion_cueing import signals
+
+        self.params = declare_motion_cueing_parameters(self)
+        depth = declare(self, 'qos_depth', DEFAULT_QOS_DEPTH)
+        kind = str(declare(self, 'signal', 'case'))
+        case_name = str(declare(self, 'case', '1'))
+        channel = str(declare(self, 'channel', 'f_x'))
+        amplitude = float(declare(self, 'amplitude', 1.0))
+        start_s = float(declare(self, 'start_s', 1.0))
+        signal_duration_s = float(declare(self, 'signal_duration_s', 5.0))
+        ramp_s = float(declare(self, 'ramp_s', 0.5))
+        frequency_hz = float(declare(self, 'frequency_hz', 0.2))
+        run_duration_s = float(declare(self, 'run_duration_s', 0.0))  # 0: case duration
+        rate_hz = float(declare(self, 'publish_rate_hz', 0.0))  # 0: case rate
+        self.time_scale = float(declare(self, 'time_scale', 1.0))
+        self._wait_for = int(declare(self, 'wait_for_subscribers', 0))
+        self._settle_s = float(declare(self, 'settle_s', 0.3))
+        self._end = str(declare(self, 'end_behavior', 'stop'))
+        autostart = bool(declare(self, 'autostart', True))
+        if kind not in SIGNAL_KINDS:
+            raise NodeConfigError(f'signal must be one of {SIGNAL_KINDS}, got {kind!r}')
+        if self._end not in ('stop', 'level'):
+            raise NodeConfigError(f"end_behavior must be 'stop' or 'level', got {self._end!r}")
+        if self.time_scale <= 0.0 or not math.isfinite(self.time_scale):
+            raise NodeConfigError(f'time_scale must be > 0, got {self.time_scale}')
+        case = self.params.case(case_name)  # ParamsError for an unknown case
+        self.rate_hz = rate_hz if rate_hz > 0.0 else case.rate_hz
+        duration_s = run_duration_s if run_duration_s > 0.0 else case.duration_s
+        if kind == 'case':
+            signal = signals.case_signal(case, self.params)
+        else:
+            signal = signals.generic_signal(kind, channel, amplitude, start_s=start_s,
+                                            duration_s=signal_duration_s, ramp_s=ramp_s,
+                                            frequency_hz=frequency_hz,
+                                            gravity_mps2=self.params.gravity_mps2)
+        n = max(1, int(round(duration_s * self.rate_hz)))
+        self.t_s = np.arange(n) / self.rate_hz
+        f, w = signal(self.t_s)
+        self.f_body_mps2 = np.asarray(f, dtype=np.float64).reshape(n, 3)
+        self.omega_body_radps = np.asarray(w, dtype=np.float64).reshape(n, 3)
+        self.offsets_ns = np.round(self.t_s * 1e9).astype(np.int64)
+        self.start_ns: int | None = None
+        self.published = 0
+        self.done = Future()
+        self._k = 0
+        self._t0_mono = 0.0
+        self._matched_at: float | None = None
+        self._pub = self.create_publisher(Imu, IMU_TOPIC, stream_qos(depth))
+        self._timer = None
+        self._wait_timer = self.create_timer(0.02, self._on_wait) if autostart else None
+
+    @property
+    def n_samples(self) -> int:
+        """Return the number of samples of the scenario."""
+        return int(self.t_s.size)
+
+    def subscription_count(self) -> int:
+        """Return how many subscriptions aircraft/imu has matched."""
+        return self._pub.get_subscription_count()
+
+    def _on_wait(self) -> None:
+        if self.subscription_count() < self._wait_for:
+            self._matched_at = None
+            return
+        now = time.monotonic()
+        if self._matched_at is None:
+            self._matched_at = now
+        if now - self._matched_at >= (self._settle_s if self._wait_for > 0 else 0.0):
+            self.destroy_timer(self._wait_timer)
+            self._wait_timer = None
+            self.start()
+
+    def start(self) -> None:
+        """Start publishing now (stamps: the node's clock now + t)."""
+        if self.start_ns is not None:
+            return
+        self.start_ns = self.get_clock().now().nanoseconds
+        self._t0_mono = time.monotonic()
+        self._timer = self.create_timer(1.0 / (self.rate_hz * self.time_scale), self._on_timer)
+        self._on_timer()
+
+    def _on_timer(self) -> None:
+        assert self.start_ns is not None
+        # Publish every sample that is due (catches up after a stall of the VM).
+        due = int((time.monotonic() - self._t0_mono) * self.rate_hz * self.time_scale) + 1
+        n = self.n_samples
+        while self._k < min(due, n):
+            k = self._k
+            self._pub.publish(msgs.imu_msg(self.start_ns + int(self.offsets_ns[k]),
+                                           self.f_body_mps2[k], self.omega_body_radps[k]))
+            self._k += 1
+            self.published += 1
+        if self._k < n:
+            return
+        if self._end == 'level':
+            g = self.params.gravity_mps2
+            while self._k < due:
+                t_ns = self.start_ns + int(round(self._k / self.rate_hz * 1e9))
+                self._pub.publish(msgs.imu_msg(t_ns, (0.0, 0.0, -g), (0.0, 0.0, 0.0)))
+                self._k += 1
+                self.published += 1
+            if not self.done.done():
+                self.done.set_result(True)
+            return
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+        if not self.done.done():
+            self.done.set_result(True)
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Run the flight-signal publisher (console script ``flight_signal_node``).
+
+    With ``end_behavior:=stop`` the script exits after the scenario.
+    """
+    import sys
+
+    rclpy.init(args=list(args) if args is not None else None)
+    node = None
+    status = 0
+    try:
+        node = FlightSignalNode()
+        executor = make_executor()
+        executor.add_node(node)
+        if node._end == 'stop':
+            executor.spin_until_future_complete(node.done)
+            time.sleep(0.2)  # let reliable transport deliver the tail
+        else:
+            executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ParamsError, NodeConfigError, ValueError) as exc:
+        print(f'{type(exc).__name__}: {exc}', file=sys.stderr)
+        status = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

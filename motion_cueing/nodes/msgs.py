@@ -1,0 +1,213 @@
+# Copyright 2026 The motion_cueing authors
+# SPDX-License-Identifier: Apache-2.0
+"""Message <-> array conversion for every topic of INTERFACES.md and the diagnostics.
+
+All other node modules go through these functions, so that frames, field order,
+names and stamps are decided in one place. Stamps are integer nanoseconds
+(``t_ns``); poses are ``[x, y, z, roll, pitch, yaw]`` (m, rad) in
+``motion_base_ned``, the rotation being the seed's B = B_psi B_theta B_phi
+(eq. 2-17, ZYX), carried as a ROS (x, y, z, w) quaternion.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping, Sequence
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, Vector3Stamped
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from sensor_msgs.msg import Imu, JointState
+
+FloatArray = NDArray[np.float64]
+
+BASE_FRAME = 'motion_base_ned'
+BODY_FRAME = 'aircraft_body_frd'
+ACTUATOR_NAMES = tuple(f'actuator_{i}' for i in range(1, 7))
+LIMIT_NAMES = tuple(f'{dof}_{side}' for dof in ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
+                    for side in ('lower', 'upper'))
+
+
+class MessageError(ValueError):
+    """A message does not carry what its topic promises (missing names, wrong sizes)."""
+
+
+# --------------------------------------------------------------------------- stamps
+
+def stamp_to_ns(stamp: Time) -> int:
+    """Return a builtin_interfaces/Time as integer nanoseconds."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def ns_to_stamp(t_ns: int) -> Time:
+    """Return integer nanoseconds (>= 0) as builtin_interfaces/Time."""
+    t_ns = int(t_ns)
+    if t_ns < 0:
+        raise MessageError(f'negative stamp {t_ns} ns')
+    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+
+
+# ------------------------------------------------------------------------------ imu
+
+def imu_msg(t_ns: int, f_body_mps2: ArrayLike, omega_body_radps: ArrayLike,
+            frame_id: str = BODY_FRAME) -> Imu:
+    """Return an aircraft/imu message: specific force (3,) m/s^2, body rates (3,) rad/s."""
+    f = np.asarray(f_body_mps2, dtype=np.float64).reshape(3)
+    w = np.asarray(omega_body_radps, dtype=np.float64).reshape(3)
+    msg = Imu()
+    msg.header.stamp = ns_to_stamp(t_ns)
+    msg.header.frame_id = frame_id
+    msg.orientation_covariance[0] = -1.0  # no orientation (INTERFACES.md)
+    msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = (
+        float(f[0]), float(f[1]), float(f[2]))
+    msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = (
+        float(w[0]), float(w[1]), float(w[2]))
+    return msg
+
+
+def imu_arrays(msg: Imu) -> tuple[int, FloatArray, FloatArray]:
+    """Return (t_ns, f_body_mps2 (3,), omega_body_radps (3,)) of an Imu message."""
+    a, w = msg.linear_acceleration, msg.angular_velocity
+    return (stamp_to_ns(msg.header.stamp), np.array([a.x, a.y, a.z]),
+            np.array([w.x, w.y, w.z]))
+
+
+# ------------------------------------------------------------------------- vector3
+
+def vector3_msg(t_ns: int, v: ArrayLike, frame_id: str) -> Vector3Stamped:
+    """Return a geometry_msgs/Vector3Stamped of a (3,) vector."""
+    v = np.asarray(v, dtype=np.float64).reshape(3)
+    msg = Vector3Stamped()
+    msg.header.stamp = ns_to_stamp(t_ns)
+    msg.header.frame_id = frame_id
+    msg.vector.x, msg.vector.y, msg.vector.z = float(v[0]), float(v[1]), float(v[2])
+    return msg
+
+
+def vector3_arrays(msg: Vector3Stamped) -> tuple[int, FloatArray]:
+    """Return (t_ns, vector (3,)) of a Vector3Stamped."""
+    v = msg.vector
+    return stamp_to_ns(msg.header.stamp), np.array([v.x, v.y, v.z])
+
+
+# ---------------------------------------------------------------------- joint state
+
+def joint_state_msg(t_ns: int, names: Sequence[str], position: ArrayLike,
+                    frame_id: str = BASE_FRAME) -> JointState:
+    """Return a JointState with ``position`` (len(names),) and no velocity/effort."""
+    pos = np.asarray(position, dtype=np.float64).reshape(len(names))
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(t_ns)
+    msg.header.frame_id = frame_id
+    msg.name = list(names)
+    msg.position = pos.tolist()
+    return msg
+
+
+def joint_state_arrays(msg: JointState, names: Sequence[str] = ACTUATOR_NAMES
+                       ) -> tuple[int, FloatArray]:
+    """Return (t_ns, position (len(names),)) ordered by ``names``.
+
+    A message without names must carry exactly len(names) positions in that order.
+    Raises :class:`MessageError` on missing names or mismatched sizes.
+    """
+    pos = np.asarray(msg.position, dtype=np.float64)
+    msg_names = list(msg.name)
+    if not msg_names:
+        if pos.shape != (len(names),):
+            raise MessageError(f'expected {len(names)} positions, got {pos.size}')
+        return stamp_to_ns(msg.header.stamp), pos
+    if len(msg_names) != pos.size:
+        raise MessageError(f'{len(msg_names)} names but {pos.size} positions')
+    if msg_names == list(names):
+        return stamp_to_ns(msg.header.stamp), pos
+    index = {n: i for i, n in enumerate(msg_names)}
+    missing = [n for n in names if n not in index]
+    if missing:
+        raise MessageError('missing joint(s): ' + ', '.join(missing))
+    return stamp_to_ns(msg.header.stamp), pos[[index[n] for n in names]]
+
+
+# ----------------------------------------------------------------------------- pose
+
+def quaternion_xyzw_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float
+                               ) -> FloatArray:
+    """Return the (x, y, z, w) quaternion of R = Rz(yaw) Ry(pitch) Rx(roll) (eq. 2-17)."""
+    cr, sr = np.cos(0.5 * roll_rad), np.sin(0.5 * roll_rad)
+    cp, sp = np.cos(0.5 * pitch_rad), np.sin(0.5 * pitch_rad)
+    cy, sy = np.cos(0.5 * yaw_rad), np.sin(0.5 * yaw_rad)
+    return np.array([sr * cp * cy - cr * sp * sy,
+                     cr * sp * cy + sr * cp * sy,
+                     cr * cp * sy - sr * sp * cy,
+                     cr * cp * cy + sr * sp * sy])
+
+
+def euler_from_quaternion_xyzw(q_xyzw: ArrayLike) -> FloatArray:
+    """Return [roll, pitch, yaw] (rad) of a (x, y, z, w) quaternion (ZYX, eq. 2-17)."""
+    q = np.asarray(q_xyzw, dtype=np.float64)
+    norm = float(np.linalg.norm(q))
+    if not np.isfinite(norm) or norm < 1e-9:
+        raise MessageError('orientation quaternion is zero or not finite')
+    x, y, z, w = q / norm
+    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return np.array([roll, pitch, yaw])
+
+
+def pose_msg(t_ns: int, pose_base_platform: ArrayLike, frame_id: str = BASE_FRAME
+             ) -> PoseStamped:
+    """Return a PoseStamped of a pose (6,) [x, y, z, roll, pitch, yaw], m and rad."""
+    pose = np.asarray(pose_base_platform, dtype=np.float64).reshape(6)
+    q = quaternion_xyzw_from_euler(pose[3], pose[4], pose[5])
+    msg = PoseStamped()
+    msg.header.stamp = ns_to_stamp(t_ns)
+    msg.header.frame_id = frame_id
+    p, o = msg.pose.position, msg.pose.orientation
+    p.x, p.y, p.z = float(pose[0]), float(pose[1]), float(pose[2])
+    o.x, o.y, o.z, o.w = (float(v) for v in q)
+    return msg
+
+
+def pose_arrays(msg: PoseStamped) -> tuple[int, FloatArray]:
+    """Return (t_ns, pose (6,) [x, y, z, roll, pitch, yaw]) of a PoseStamped."""
+    p, o = msg.pose.position, msg.pose.orientation
+    rpy = euler_from_quaternion_xyzw([o.x, o.y, o.z, o.w])
+    return stamp_to_ns(msg.header.stamp), np.concatenate([[p.x, p.y, p.z], rpy])
+
+
+# ---------------------------------------------------------------------- diagnostics
+
+LEVELS = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
+          'error': DiagnosticStatus.ERROR, 'stale': DiagnosticStatus.STALE}
+
+
+def _format(value: object) -> str:
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def diagnostic_msg(t_ns: int, name: str, level: str, message: str,
+                   values: Mapping[str, object], hardware_id: str = 'motion_cueing'
+                   ) -> DiagnosticArray:
+    """Return a DiagnosticArray with one status ``name`` (level 'ok'|'warn'|'error')."""
+    status = DiagnosticStatus()
+    status.level = LEVELS[level]
+    status.name = name
+    status.message = message
+    status.hardware_id = hardware_id
+    status.values = [KeyValue(key=k, value=_format(v)) for k, v in values.items()]
+    msg = DiagnosticArray()
+    msg.header.stamp = ns_to_stamp(t_ns)
+    msg.status = [status]
+    return msg
+
+
+def diagnostic_values(msg: DiagnosticArray, name: str) -> tuple[str, dict[str, str]]:
+    """Return (message, {key: value}) of the status called ``name``."""
+    for status in msg.status:
+        if status.name == name:
+            return status.message, {kv.key: kv.value for kv in status.values}
+    raise MessageError(f'no diagnostic status {name!r}')
