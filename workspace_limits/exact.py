@@ -43,10 +43,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from motion_cueing.kinematics import actuator_vectors
 from motion_cueing.params import PlatformGeometry
 
 FloatArray = NDArray[np.float64]
@@ -229,7 +231,6 @@ def dynamic_limits_reference(poses: ArrayLike, geometry: PlatformGeometry,
     lo2, hi2, has_lo = _stroke_bounds(geometry, stroke)
     finite = np.all(np.isfinite(arr), axis=1)
     safe = np.where(finite[:, None], arr, 0.0)
-    from motion_cueing.kinematics import actuator_vectors
     v = actuator_vectors(safe, geometry)
     ext = np.sqrt(np.einsum('nij,nij->ni', v, v)) - geometry.neutral_length_m
     feasible = finite & np.all(np.abs(ext) <= stroke, axis=1)
@@ -240,6 +241,208 @@ def dynamic_limits_reference(poses: ArrayLike, geometry: PlatformGeometry,
     lower[~feasible] = np.nan
     upper[~feasible] = np.nan
     return _finish(lower, upper, feasible, single)
+
+
+# ----------------------------------------------------------------- numba kernel
+#
+# The compiled kernel implements the same closed forms without acos, atan2 or fmod
+# per actuator: on the circle |l|^2 = a0 + amp cos(phase), the current point is the
+# vector (amp cos phase, amp sin phase) = (q - a0, ...) and each crossing of
+# |l|^2 = h2 the vector (h2 - a0, +-sqrt(amp^2 - (h2 - a0)^2)). The nearest crossing
+# over the actuators is picked by a monotone pseudo-angle of (dot, cross) of the two
+# vectors, and one atan2 per DOF and direction converts the winner to radians.
+
+def _pseudo_angle(x: float, y: float) -> float:
+    """Return a value in [0, 4) increasing with atan2(y, x) taken in [0, 2 pi)."""
+    if y >= 0.0:
+        if x >= 0.0:
+            return y / (x + y)
+        return 1.0 - x / (y - x)
+    if x < 0.0:
+        return 2.0 - y / (-x - y)
+    return 3.0 + x / (x - y)
+
+
+def _sample_limits(p: FloatArray, a_c: FloatArray, b_base: FloatArray, length: float,
+                   stroke: float, lo2: float, hi2: float, has_lo: bool,
+                   lower: FloatArray, upper: FloatArray, best: FloatArray
+                   ) -> bool:  # pragma: no cover - compiled
+    """Fill lower, upper (6,) for one finite pose p (6,); return whether it is feasible.
+
+    ``best`` (6, 3) is scratch: per angle and direction the (pseudo-angle, dot,
+    cross) of the nearest crossing so far, rows [roll up, pitch up, yaw up, roll
+    down, pitch down, yaw down].
+    """
+    cf, sf = math.cos(p[3]), math.sin(p[3])
+    ct, st = math.cos(p[4]), math.sin(p[4])
+    cp, sp = math.cos(p[5]), math.sin(p[5])
+    # R = Rz Ry Rx (eq. 2-17)
+    r00, r01, r02 = ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp
+    r10, r11, r12 = ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp
+    r20, r21, r22 = -st, sf * ct, cf * ct
+    for j in range(3):
+        upper[j] = math.inf
+        lower[j] = -math.inf
+    for m in range(6):
+        best[m, 0] = 2.0  # pseudo-angle of pi: the cap
+        best[m, 1] = -1.0
+        best[m, 2] = 0.0
+    for i in range(6):
+        ax, ay, az = a_c[i, 0], a_c[i, 1], a_c[i, 2]
+        dx, dy, dz = p[0] - b_base[i, 0], p[1] - b_base[i, 1], p[2] - b_base[i, 2]
+        vx = r00 * ax + r01 * ay + r02 * az + dx  # eq. 2-69
+        vy = r10 * ax + r11 * ay + r12 * az + dy
+        vz = r20 * ax + r21 * ay + r22 * az + dz
+        c = vx * vx + vy * vy + vz * vz
+        if not abs(math.sqrt(c) - length) <= stroke:  # eq. 2-70
+            return False
+        # translations: |v + t e_j|^2 = t^2 + 2 b t + c
+        d_hi = c - hi2
+        d_lo = c - lo2
+        for j in range(3):
+            b = vx if j == 0 else (vy if j == 1 else vz)
+            s_hi = math.sqrt(max(b * b - d_hi, 0.0))
+            big_up = -b + s_hi
+            big_dn = -b - s_hi
+            if b > 0.0:
+                up = d_hi / big_dn if big_dn != 0.0 else 0.0
+                dn = big_dn
+            elif b < 0.0:
+                up = big_up
+                dn = d_hi / big_up if big_up != 0.0 else 0.0
+            else:
+                up = big_up
+                dn = big_dn
+            if has_lo:
+                disc = b * b - d_lo
+                if disc > 0.0:  # tangency (disc <= 0) never limits
+                    if b < 0.0:
+                        up = min(up, -d_lo / (b - math.sqrt(disc)))
+                    else:
+                        den = b + math.sqrt(disc)
+                        dn = max(dn, -d_lo / den if den != 0.0 else 0.0)
+            upper[j] = min(upper[j], up)
+            lower[j] = max(lower[j], dn)
+        # angles: |l|^2 = a0 + bc cos(angle) + cs sin(angle)
+        base = ax * ax + ay * ay + az * az + dx * dx + dy * dy + dz * dz
+        wzx = cp * dx + sp * dy  # Rz^T d
+        wzy = -sp * dx + cp * dy
+        uy = cf * ay - sf * az  # Rx A
+        uz = sf * ay + cf * az
+        for j in range(3):
+            if j == 0:  # roll: w = Ry^T Rz^T d, Rx(phi) A
+                wrx = ct * wzx - st * dz
+                wrz = st * wzx + ct * dz
+                a0 = base + 2.0 * wrx * ax
+                bc = 2.0 * (wzy * ay + wrz * az)
+                cs = 2.0 * (wrz * ay - wzy * az)
+                ca, sa = cf, sf
+            elif j == 1:  # pitch: w = Rz^T d, Ry(theta) Rx A
+                a0 = base + 2.0 * wzy * uy
+                bc = 2.0 * (wzx * ax + dz * uz)
+                cs = 2.0 * (wzx * uz - dz * ax)
+                ca, sa = ct, st
+            else:  # yaw: w = d, Rz(psi) Ry Rx A
+                ux2 = ct * ax + st * uz
+                uz2 = -st * ax + ct * uz
+                a0 = base + 2.0 * dz * uz2
+                bc = 2.0 * (dx * ux2 + dy * uy)
+                cs = 2.0 * (dy * ux2 - dx * uy)
+                ca, sa = cp, sp
+            amp2 = bc * bc + cs * cs
+            if amp2 <= 0.0:
+                continue
+            amp = math.sqrt(amp2)
+            x0 = bc * ca + cs * sa  # amp cos(phase)
+            y0 = bc * sa - cs * ca  # amp sin(phase)
+            for side in range(2):
+                if side == 0:
+                    h = hi2 - a0
+                    if h >= amp:
+                        continue
+                    sgn_up = -1.0  # too long on the arc (-g, g) around phase 0
+                else:
+                    if not has_lo:
+                        continue
+                    h = lo2 - a0
+                    if h <= -amp:
+                        continue
+                    sgn_up = 1.0  # too short on the arc (g, 2 pi - g)
+                r = math.sqrt(max((amp - h) * (amp + h), 0.0))
+                for direction in range(2):
+                    # up: ccw angle from the current point to the entry of the arc;
+                    # down: ccw angle from the arc's other end to the current point.
+                    if direction == 0:
+                        tx, ty = h, sgn_up * r
+                        dot = x0 * tx + y0 * ty
+                        cross = x0 * ty - y0 * tx
+                    else:
+                        tx, ty = h, -sgn_up * r
+                        dot = tx * x0 + ty * y0
+                        cross = tx * y0 - ty * x0
+                    q = _pseudo_angle(dot, cross)
+                    if q > 4.0 - _BEHIND_TOL_RAD:
+                        q = 0.0  # just behind: rounding of a pose on the boundary
+                        dot, cross = 1.0, 0.0
+                    m = j + 3 * direction
+                    if q < best[m, 0]:
+                        best[m, 0] = q
+                        best[m, 1] = dot
+                        best[m, 2] = cross
+    for j in range(3):
+        upper[j] = p[j] + max(upper[j], 0.0)
+        lower[j] = p[j] + min(lower[j], 0.0)
+        for direction in range(2):
+            m = j + 3 * direction
+            if best[m, 0] >= 2.0:
+                delta = ANGLE_CAP_RAD
+            else:
+                delta = max(math.atan2(best[m, 2], best[m, 1]), 0.0)
+            if direction == 0:
+                upper[3 + j] = p[3 + j] + delta
+            else:
+                lower[3 + j] = p[3 + j] - delta
+    return True
+
+
+_CHUNK = 4096
+
+
+def _kernel_py(poses: FloatArray, a_c: FloatArray, b_base: FloatArray, length: float,
+               stroke: float, lo2: float, hi2: float, has_lo: bool, lower: FloatArray,
+               upper: FloatArray, feasible: BoolArray) -> None:  # pragma: no cover
+    """Fill lower, upper (N, 6) and feasible (N,), chunks of samples in parallel."""
+    n = poses.shape[0]
+    n_chunks = (n + _CHUNK - 1) // _CHUNK
+    for chunk in _prange(n_chunks):
+        best = np.empty((6, 3))
+        for k in range(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK)):
+            p = poses[k]
+            ok = True
+            for j in range(6):
+                if not math.isfinite(p[j]):
+                    ok = False
+            if ok:
+                ok = _sample_limits(p, a_c, b_base, length, stroke, lo2, hi2, has_lo,
+                                    lower[k], upper[k], best)
+            feasible[k] = ok
+            if not ok:
+                for j in range(6):
+                    lower[k, j] = math.nan
+                    upper[k, j] = math.nan
+
+
+_prange: Any = range
+_kernel: Any = None
+try:
+    import numba
+except ImportError:  # pragma: no cover - numba is a dependency; numpy still works
+    pass
+else:
+    _prange = numba.prange
+    _pseudo_angle = numba.njit(cache=True, inline='always')(_pseudo_angle)
+    _sample_limits = numba.njit(cache=True)(_sample_limits)
+    _kernel = numba.njit(parallel=True, cache=True)(_kernel_py)
 
 
 def dynamic_limits(poses: ArrayLike, geometry: PlatformGeometry,
@@ -255,4 +458,16 @@ def dynamic_limits(poses: ArrayLike, geometry: PlatformGeometry,
     the current value; NaN where the pose is outside the stroke or non-finite.
     Raises :class:`LimitsError` for a bad shape or stroke.
     """
-    return dynamic_limits_reference(poses, geometry, stroke_m)
+    if _kernel is None:  # pragma: no cover
+        return dynamic_limits_reference(poses, geometry, stroke_m)
+    arr, single, stroke = _prepare(poses, geometry, stroke_m)
+    lo2, hi2, has_lo = _stroke_bounds(geometry, stroke)
+    n = arr.shape[0]
+    lower = np.empty((n, 6))
+    upper = np.empty((n, 6))
+    feasible = np.empty(n, dtype=np.bool_)
+    _kernel(arr, np.ascontiguousarray(geometry.upper_joints_platform_m),
+            np.ascontiguousarray(geometry.lower_joints_base_m),
+            float(geometry.neutral_length_m), stroke, lo2, hi2, has_lo, lower, upper,
+            feasible)
+    return _finish(lower, upper, feasible, single)
