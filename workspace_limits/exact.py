@@ -23,8 +23,9 @@ Conventions and decisions (documented in docs/limits.md):
 - Pose order ``[x, y, z, roll, pitch, yaw]`` (m, rad), ``motion_base_ned`` (z down:
   heave up is negative z, so ``z_lower`` is the *upward* limit).
 - A pose with any extension outside ``[-S, +S]`` or any non-finite element is
-  infeasible: NaN for all its limits, ``feasible = False``. A pose exactly on the
-  boundary is feasible; its limit towards the boundary is the current value.
+  infeasible: NaN for all its limits, ``feasible = False``. A pose on the boundary
+  (within ``FEASIBILITY_TOL_M`` = 1e-12 m, so that rounding of the pose does not
+  decide) is feasible; its limit towards the boundary is the current value.
 - Tangency: an actuator that only *touches* ``+-S`` at one point and comes back
   does not leave the stroke, so it does not limit (the definition says "leaves").
 - An angle that no actuator limits (within half a turn) is capped at ``+-pi`` from
@@ -56,6 +57,9 @@ BoolArray = NDArray[np.bool_]
 
 ANGLE_CAP_RAD = math.pi
 """Largest excursion reported for an angle no actuator limits, rad."""
+
+FEASIBILITY_TOL_M = 1e-12
+"""An extension within this of +-S counts as on the boundary (rounding), m."""
 
 _BEHIND_TOL_RAD = 1e-9
 """A crossing this far behind the current angle is rounding of a boundary pose."""
@@ -233,7 +237,7 @@ def dynamic_limits_reference(poses: ArrayLike, geometry: PlatformGeometry,
     safe = np.where(finite[:, None], arr, 0.0)
     v = actuator_vectors(safe, geometry)
     ext = np.sqrt(np.einsum('nij,nij->ni', v, v)) - geometry.neutral_length_m
-    feasible = finite & np.all(np.abs(ext) <= stroke, axis=1)
+    feasible = finite & np.all(np.abs(ext) <= stroke + FEASIBILITY_TOL_M, axis=1)
     t_dn, t_up = _translation_excursions(v, lo2, hi2, has_lo)
     a_dn, a_up = _angle_excursions(safe, geometry, lo2, hi2, has_lo)
     lower = safe + np.concatenate([t_dn, a_dn], axis=1)
@@ -294,7 +298,7 @@ def _sample_limits(p: FloatArray, a_c: FloatArray, b_base: FloatArray, length: f
         vy = r10 * ax + r11 * ay + r12 * az + dy
         vz = r20 * ax + r21 * ay + r22 * az + dz
         c = vx * vx + vy * vy + vz * vz
-        if not abs(math.sqrt(c) - length) <= stroke:  # eq. 2-70
+        if not abs(math.sqrt(c) - length) <= stroke + FEASIBILITY_TOL_M:  # eq. 2-70
             return False
         # translations: |v + t e_j|^2 = t^2 + 2 b t + c
         d_hi = c - hi2
@@ -470,4 +474,59 @@ def dynamic_limits(poses: ArrayLike, geometry: PlatformGeometry,
             np.ascontiguousarray(geometry.lower_joints_base_m),
             float(geometry.neutral_length_m), stroke, lo2, hi2, has_lo, lower, upper,
             feasible)
+    return _finish(lower, upper, feasible, single)
+
+
+# --------------------------------------------------------------- verification
+
+def bruteforce_limits(poses: ArrayLike, geometry: PlatformGeometry,
+                      stroke_m: float | None = None, *, n_scan: int = 2000,
+                      n_bisect: int = 60, chunk: int = 64) -> LimitsResult:
+    """Return the same limits by a dense scan plus bisection (slow; for verification).
+
+    Independent of the closed forms above: each DOF is stepped from the current
+    value in ``n_scan`` equal steps up to the widest possible range (translations
+    ``2 (L + S)``, which no feasible pose can exceed; angles ``pi``, the cap of
+    :func:`dynamic_limits`), feasibility is checked with
+    :func:`motion_cueing.kinematics.actuator_vectors` at every step, and the first
+    infeasible step is bisected ``n_bisect`` times. A violation shorter than one
+    step (near tangency) can be missed. Same shapes as :func:`dynamic_limits`.
+    """
+    arr, single, stroke = _prepare(poses, geometry, stroke_m)
+    length = geometry.neutral_length_m
+
+    def inside(p: FloatArray) -> BoolArray:
+        vec = actuator_vectors(p, geometry)
+        ext = np.sqrt(np.einsum('...ij,...ij->...i', vec, vec)) - length
+        return np.all(np.abs(ext) <= stroke + FEASIBILITY_TOL_M, axis=-1)
+
+    n = arr.shape[0]
+    feasible = np.all(np.isfinite(arr), axis=1)
+    feasible[feasible] = inside(arr[feasible])
+    lower = np.full((n, 6), np.nan)
+    upper = np.full((n, 6), np.nan)
+    idx_all = np.flatnonzero(feasible)
+    for dof in range(6):
+        span = 2.0 * (length + stroke) if dof < 3 else ANGLE_CAP_RAD
+        steps = np.linspace(0.0, span, n_scan + 1)
+        for sign, out in ((1.0, upper), (-1.0, lower)):
+            for start in range(0, idx_all.size, chunk):
+                idx = idx_all[start:start + chunk]
+                base = arr[idx]
+                trial = np.repeat(base[:, None, :], steps.size, axis=1)
+                trial[:, :, dof] += sign * steps
+                ok = inside(trial)  # (m, n_scan + 1); step 0 is feasible
+                bad = ~ok
+                has_bad = np.any(bad, axis=1)
+                first = np.where(has_bad, np.argmax(bad, axis=1), steps.size - 1)
+                good_t = np.where(has_bad, steps[np.maximum(first - 1, 0)], span)
+                bad_t = np.where(has_bad, steps[first], span)
+                for _ in range(n_bisect):
+                    mid = 0.5 * (good_t + bad_t)
+                    probe = base.copy()
+                    probe[:, dof] += sign * mid
+                    mid_ok = inside(probe)
+                    good_t = np.where(has_bad & mid_ok, mid, good_t)
+                    bad_t = np.where(has_bad & ~mid_ok, mid, bad_t)
+                out[idx, dof] = base[:, dof] + sign * good_t
     return _finish(lower, upper, feasible, single)
