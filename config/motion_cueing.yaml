@@ -111,9 +111,10 @@
       # Table 3.1 maximum single-DOF excursions, the targets of the seed's
       # steepest-descent limits method (eq. 3-15). Order [x, y, z, roll, pitch, yaw],
       # pose convention of INTERFACES.md (z down: heave up is negative z; pitch up
-      # is positive).
-      table_3_1_lower: [-1.22, -1.22, -0.762, -0.384, -0.349, -0.559]
-      table_3_1_upper: [1.24, 1.22, 0.991, 0.384, 0.524, 0.559]
+      # is positive). So heave "Up: 0.991 m" is z_lower = -0.991 and "Dn: 0.762 m" is
+      # z_upper = +0.762; surge "Fwd 1.24 / Aft 1.22" is x_upper / x_lower.
+      table_3_1_lower: [-1.22, -1.22, -0.991, -0.384, -0.349, -0.559]
+      table_3_1_upper: [1.24, 1.22, 0.762, 0.384, 0.524, 0.559]
       seed_step: 0.01              # constant step of the seed's method (3.3.3)
       seed_max_iterations: 100000
       seed_min_gradient: 1.0e-6
