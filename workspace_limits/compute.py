@@ -112,26 +112,9 @@ def compute_limits(recording: Recording, params: MotionCueingParams,
 def low_pass(time_s: FloatArray, values: FloatArray, tau_s: float) -> FloatArray:
     """First-order low-pass of limit signals for display (seed 3.4.2), NaN-tolerant.
 
-    Uses :func:`workspace_limits.filtering.low_pass` when available; a NaN sample
-    (pose outside the stroke) stays NaN and the filter restarts after it.
+    :func:`workspace_limits.filtering.low_pass`: a NaN sample (pose outside the
+    stroke) stays NaN and the filter restarts after it. ``tau_s = 0``: a copy.
     """
-    if tau_s <= 0.0 or values.shape[0] < 2:
-        return np.array(values, dtype=np.float64)
-    try:
-        from workspace_limits.filtering import low_pass as engine_low_pass
-    except ImportError:
-        engine_low_pass = None
-    if engine_low_pass is not None:
-        return np.asarray(engine_low_pass(time_s, values, tau_s), dtype=np.float64)
-    return _low_pass_reference(time_s, values, tau_s)
+    from workspace_limits.filtering import low_pass as engine_low_pass
 
-
-def _low_pass_reference(time_s: FloatArray, values: FloatArray, tau_s: float) -> FloatArray:
-    """Exact discretisation y += (1 - exp(-dt/tau)) (x - y), restarting after NaN."""
-    out = np.array(values, dtype=np.float64)
-    alpha = 1.0 - np.exp(-np.diff(time_s) / tau_s)
-    for i in range(1, out.shape[0]):  # recursive in time
-        prev, cur = out[i - 1], out[i]
-        ok = np.isfinite(prev) & np.isfinite(cur)
-        out[i] = np.where(ok, prev + alpha[i - 1] * (cur - prev), cur)
-    return out
+    return np.asarray(engine_low_pass(time_s, values, tau_s), dtype=np.float64)

@@ -149,6 +149,10 @@ def _finish_poses(name: str, kind: str, source: str, t_ns_or_s: FloatArray, pose
     else:
         ok = np.all(np.isfinite(pose), axis=1) & np.isfinite(time_s)
         skipped['non_finite'] = int(np.count_nonzero(~ok))
+    backwards = np.flatnonzero(np.diff(time_s[ok]) < 0.0)
+    if backwards.size:
+        raise ReportInputError(f'{source}: time_s must not decrease (it does after '
+                               f'{time_s[ok][backwards[0]]} s)')
     return Recording(name=name, kind=kind, source=source, time_s=time_s[ok], pose=pose[ok],
                      total_samples=int(n), skipped=skipped)
 
