@@ -16,6 +16,14 @@ from numpy.typing import ArrayLike, NDArray
 FloatArray = NDArray[np.float64]
 
 
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Cross product over the last axis (np.cross costs ~50 us per call on 3-vectors)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack(np.broadcast_arrays(a1 * b2 - a2 * b1, a2 * b0 - a0 * b2,
+                                        a0 * b1 - a1 * b0), axis=-1)
+
+
 def centroid_specific_force(f_cg_body_mps2: ArrayLike, omega_body_radps: ArrayLike,
                             omega_dot_body_radps2: ArrayLike,
                             lever_arm_m: ArrayLike) -> FloatArray:
@@ -29,8 +37,8 @@ def centroid_specific_force(f_cg_body_mps2: ArrayLike, omega_body_radps: ArrayLi
     w = np.asarray(omega_body_radps, dtype=np.float64)
     w_dot = np.asarray(omega_dot_body_radps2, dtype=np.float64)
     r = np.asarray(lever_arm_m, dtype=np.float64)
-    tangential = np.cross(w_dot, r)  # eq. 2-9, second term
-    centripetal = np.cross(w, np.cross(w, r))  # eq. 2-9, third term
+    tangential = _cross(w_dot, r)  # eq. 2-9, second term
+    centripetal = _cross(w, _cross(w, r))  # eq. 2-9, third term
     return f_cg + tangential + centripetal
 
 

@@ -26,6 +26,8 @@ puts states back inside the bounds after each integration stage.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
+from typing import Any, Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -77,6 +79,15 @@ def _gain_rate(rate: FloatArray, gain: FloatArray, lo: float, hi: float,
                     0.0, rate)
 
 
+def _gain_rate_scalar(rate: float, gain: float, lo: float, hi: float,
+                      rate_min: float) -> float:
+    """Scalar twin of :func:`_gain_rate`."""
+    rate = max(rate, rate_min)
+    if (gain >= hi and rate > 0.0) or (gain <= lo and rate < 0.0):
+        return 0.0
+    return rate
+
+
 class AdaptiveWashout:
     """Derivative function of the four adaptive channels (Table 2.1 parameters)."""
 
@@ -121,111 +132,146 @@ class AdaptiveWashout:
         Evaluate the frame transformations and all four channels at one state.
 
         ``state`` (..., STATE_SIZE); ``f_scaled_mps2`` f_c' (..., 3) body FRD;
-        ``omega_scaled_radps`` omega' (..., 3). Shapes broadcast.
+        ``omega_scaled_radps`` omega' (..., 3). Shapes broadcast. A single state
+        (STATE_SIZE,) with (3,) inputs takes a scalar fast path (Python floats and
+        :mod:`math`, about 10x faster per call than numpy on 0-d arrays) that runs
+        the same equations; the two paths agree to round-off (tested).
         """
         s = np.asarray(state, dtype=np.float64)
         f = np.asarray(f_scaled_mps2, dtype=np.float64)
         w = np.asarray(omega_scaled_radps, dtype=np.float64)
-        g = self.gravity_mps2
-        lon, lat, ver, dirn = (self.params.longitudinal, self.params.lateral,
-                               self.params.vertical, self.params.directional)
+        if s.shape == (STATE_SIZE,) and f.shape == (3,) and w.shape == (3,):
+            cols: Sequence[Any] = s.tolist()
+            fx, fy, fz = f.tolist()
+            phi, theta, psi = cols[PHI], cols[THETA], cols[PSI]
+            cf, sf = math.cos(phi), math.sin(phi)
+            ct, st = math.cos(theta), math.sin(theta)
+            cp, sp = math.cos(psi), math.sin(psi)
+            # eq. 2-17, 2-18, 2-20, written out (= kinematics.rotation_base_platform)
+            a_x = ct * cp * fx + (sf * st * cp - cf * sp) * fy + (cf * st * cp + sf * sp) * fz
+            a_y = ct * sp * fx + (sf * st * sp + cf * cp) * fy + (cf * st * sp - sf * cp) * fz
+            a_z = -st * fx + sf * ct * fy + cf * ct * fz + self.gravity_mps2
+            p, q, r = w.tolist()
+            tt = st / ct
+            # eq. 2-26, 2-27 (= kinematics.euler_rates_from_body_rates)
+            phi_a, theta_a, psi_a = p + sf * tt * q + cf * tt * r, cf * q - sf * r, \
+                (sf * q + cf * r) / ct
+            d, acc = self._channels(cols, (fx, fy, fz), (a_x, a_y, a_z),
+                                    (phi_a, theta_a, psi_a), (cf, sf, ct, st, cp, sp),
+                                    _gain_rate_scalar)
+            return WashoutEvaluation(derivative=np.array(d),
+                                     a_inertial_mps2=np.array([a_x, a_y, a_z]),
+                                     euler_rates_input_radps=np.array([phi_a, theta_a,
+                                                                       psi_a]),
+                                     platform_acceleration_mps2=np.array(acc))
 
         phi, theta, psi = s[..., PHI], s[..., THETA], s[..., PSI]
         b_mat = rotation_base_platform(phi, theta, psi)  # eq. 2-17
         a_i = np.einsum('...ij,...j->...i', b_mat, f)  # eq. 2-18
-        a_i[..., 2] += g  # eq. 2-20 (g_i = (0, 0, g) in SI)
+        a_i[..., 2] += self.gravity_mps2  # eq. 2-20 (g_i = (0, 0, g) in SI)
         rates = euler_rates_from_body_rates(w, phi, theta)  # eq. 2-26, 2-27
-        a_x, a_y, a_z = a_i[..., 0], a_i[..., 1], a_i[..., 2]
-        phi_a, theta_a, psi_a = rates[..., 0], rates[..., 1], rates[..., 2]
-        fx, fy, fz = f[..., 0], f[..., 1], f[..., 2]
-        cf, sf = np.cos(phi), np.sin(phi)
-        ct, st = np.cos(theta), np.sin(theta)
-        cp, sp = np.cos(psi), np.sin(psi)
+        trig = (np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi),
+                np.sin(psi))
+        d, acc = self._channels(np.moveaxis(s, -1, 0), np.moveaxis(f, -1, 0),
+                                np.moveaxis(a_i, -1, 0), np.moveaxis(rates, -1, 0), trig,
+                                _gain_rate)
+        deriv = np.stack(np.broadcast_arrays(*d), axis=-1)
+        accel = np.stack(np.broadcast_arrays(*acc), axis=-1)
+        return WashoutEvaluation(derivative=deriv, a_inertial_mps2=a_i,
+                                 euler_rates_input_radps=rates,
+                                 platform_acceleration_mps2=accel)
+
+    def _channels(self, s: Any, f: Any, a_i: Any,
+                  rates: Any, trig: Sequence[Any],
+                  gain_rate: Callable[..., Any]) -> tuple[list[Any], list[Any]]:
+        """
+        Return (derivative components, [Xdd, Ydd, Zdd]) of the four channels.
+
+        Works on floats and on arrays alike: ``s[i]`` is state component i, ``f``
+        f_c', ``a_i`` a_i (eq. 2-20), ``rates`` the Euler-rate commands (eq. 2-26),
+        ``trig`` (cos phi, sin phi, cos theta, sin theta, cos psi, sin psi).
+        """
+        lon, lat, ver, dirn = (self.params.longitudinal, self.params.lateral,
+                               self.params.vertical, self.params.directional)
+        fx, fy, fz = f
+        a_x, a_y, a_z = a_i
+        phi_a, theta_a, psi_a = rates
+        cf, sf, ct, st, cp, sp = trig
+        psi = s[PSI]
 
         # ---- longitudinal, eq. 2-28 .. 2-38
-        x, xd = s[..., X], s[..., XD]
-        lam, dlt = s[..., LAMBDA_X], s[..., DELTA_X]
+        x, xd = s[X], s[XD]
+        lam, dlt = s[LAMBDA_X], s[DELTA_X]
         xdd = lam * a_x - lon.d * xd - lon.e * x  # eq. 2-28
         thd = lon.gamma * a_x + dlt * theta_a  # eq. 2-28
         dax_dtheta = -st * cp * fx + ct * cp * sf * fy + ct * cp * cf * fz  # eq. 2-37
-        dax_ddelta = dax_dtheta * s[..., S_THETA_DELTA]  # eq. 2-36
-        xdd_lam = a_x - lon.d * s[..., S_XD_LAMBDA] - lon.e * s[..., S_X_LAMBDA]  # eq. 2-33
-        xdd_dlt = (lam * dax_ddelta - lon.d * s[..., S_XD_DELTA]
-                   - lon.e * s[..., S_X_DELTA])  # eq. 2-34
+        dax_ddelta = dax_dtheta * s[S_THETA_DELTA]  # eq. 2-36
+        xdd_lam = a_x - lon.d * s[S_XD_LAMBDA] - lon.e * s[S_X_LAMBDA]  # eq. 2-33
+        xdd_dlt = lam * dax_ddelta - lon.d * s[S_XD_DELTA] - lon.e * s[S_X_DELTA]  # eq. 2-34
         thd_dlt = lon.gamma * dax_ddelta + theta_a  # eq. 2-35
-        dj_dlam = ((xdd - a_x) * xdd_lam + lon.b * x * s[..., S_X_LAMBDA]
-                   + lon.c * xd * s[..., S_XD_LAMBDA])  # eq. 2-31
+        dj_dlam = ((xdd - a_x) * xdd_lam + lon.b * x * s[S_X_LAMBDA]
+                   + lon.c * xd * s[S_XD_LAMBDA])  # eq. 2-31
         dj_ddlt = ((a_x - xdd) * (dax_ddelta - xdd_dlt)
                    - lon.w * (theta_a - thd) * thd_dlt
-                   + lon.b * x * s[..., S_X_DELTA] + lon.c * xd * s[..., S_XD_DELTA])  # 2-32
-        lam_rate = -lon.k_lambda * dj_dlam + lon.ki_lambda * (lon.lambda_0 - lam)  # 2-30
-        dlt_rate = -lon.k_delta * dj_ddlt + lon.ki_delta * (lon.delta_0 - dlt)  # 2-30
-        lam_rate = _gain_rate(lam_rate, lam, lon.lambda_min, lon.lambda_max,
-                              lon.lambda_rate_min)
-        dlt_rate = _gain_rate(dlt_rate, dlt, lon.delta_min, lon.delta_max, lon.delta_rate_min)
+                   + lon.b * x * s[S_X_DELTA] + lon.c * xd * s[S_XD_DELTA])  # eq. 2-32
+        lam_rate = -lon.k_lambda * dj_dlam + lon.ki_lambda * (lon.lambda_0 - lam)  # eq. 2-30
+        dlt_rate = -lon.k_delta * dj_ddlt + lon.ki_delta * (lon.delta_0 - dlt)  # eq. 2-30
+        lam_rate = gain_rate(lam_rate, lam, lon.lambda_min, lon.lambda_max,
+                             lon.lambda_rate_min)
+        dlt_rate = gain_rate(dlt_rate, dlt, lon.delta_min, lon.delta_max, lon.delta_rate_min)
 
         # ---- lateral, eq. 2-42 .. 2-52
-        yy, yd = s[..., Y], s[..., YD]
-        lam_y, dlt_y = s[..., LAMBDA_Y], s[..., DELTA_Y]
+        yy, yd = s[Y], s[YD]
+        lam_y, dlt_y = s[LAMBDA_Y], s[DELTA_Y]
         ydd = lam_y * a_y - lat.d * yd - lat.e * yy  # eq. 2-42
         phd = -lat.gamma * a_y + dlt_y * phi_a  # eq. 2-42
         # d a_i,y / d phi from row 2 of B (eq. 2-17). The seed's eq. 2-51 has the sign
         # of the f_y term flipped and drops cos(phi) on the f_z term (SEED_NOTES item 4).
         day_dphi = (cf * st * sp - sf * cp) * fy - (sf * st * sp + cf * cp) * fz
-        day_ddelta = day_dphi * s[..., S_PHI_DELTA]  # eq. 2-50
-        ydd_lam = a_y - lat.d * s[..., S_YD_LAMBDA] - lat.e * s[..., S_Y_LAMBDA]  # eq. 2-47
-        ydd_dlt = (lam_y * day_ddelta - lat.d * s[..., S_YD_DELTA]
-                   - lat.e * s[..., S_Y_DELTA])  # eq. 2-48
+        day_ddelta = day_dphi * s[S_PHI_DELTA]  # eq. 2-50
+        ydd_lam = a_y - lat.d * s[S_YD_LAMBDA] - lat.e * s[S_Y_LAMBDA]  # eq. 2-47
+        ydd_dlt = (lam_y * day_ddelta - lat.d * s[S_YD_DELTA]
+                   - lat.e * s[S_Y_DELTA])  # eq. 2-48
         phd_dlt = -lat.gamma * day_ddelta + phi_a  # eq. 2-49
-        dj_dlam_y = ((ydd - a_y) * ydd_lam + lat.b * yy * s[..., S_Y_LAMBDA]
-                     + lat.c * yd * s[..., S_YD_LAMBDA])  # eq. 2-45
+        dj_dlam_y = ((ydd - a_y) * ydd_lam + lat.b * yy * s[S_Y_LAMBDA]
+                     + lat.c * yd * s[S_YD_LAMBDA])  # eq. 2-45
         dj_ddlt_y = ((a_y - ydd) * (day_ddelta - ydd_dlt)
                      - lat.w * (phi_a - phd) * phd_dlt
-                     + lat.b * yy * s[..., S_Y_DELTA] + lat.c * yd * s[..., S_YD_DELTA])  # 2-46
+                     + lat.b * yy * s[S_Y_DELTA] + lat.c * yd * s[S_YD_DELTA])  # eq. 2-46
         lam_y_rate = -lat.k_lambda * dj_dlam_y + lat.ki_lambda * (lat.lambda_0 - lam_y)  # 2-44
         dlt_y_rate = -lat.k_delta * dj_ddlt_y + lat.ki_delta * (lat.delta_0 - dlt_y)  # 2-44
-        lam_y_rate = _gain_rate(lam_y_rate, lam_y, lat.lambda_min, lat.lambda_max,
-                                lat.lambda_rate_min)
-        dlt_y_rate = _gain_rate(dlt_y_rate, dlt_y, lat.delta_min, lat.delta_max,
-                                lat.delta_rate_min)
+        lam_y_rate = gain_rate(lam_y_rate, lam_y, lat.lambda_min, lat.lambda_max,
+                               lat.lambda_rate_min)
+        dlt_y_rate = gain_rate(dlt_y_rate, dlt_y, lat.delta_min, lat.delta_max,
+                               lat.delta_rate_min)
 
         # ---- vertical, eq. 2-55 .. 2-60
-        zz, zd, eta_z = s[..., Z], s[..., ZD], s[..., ETA_Z]
+        zz, zd, eta_z = s[Z], s[ZD], s[ETA_Z]
         zdd = eta_z * a_z - ver.d * zd - ver.e * zz  # eq. 2-55
-        zdd_eta = a_z - ver.d * s[..., S_ZD_ETA] - ver.e * s[..., S_Z_ETA]  # eq. 2-59
-        dj_deta_z = ((zdd - a_z) * zdd_eta + ver.b * zz * s[..., S_Z_ETA]
-                     + ver.c * zd * s[..., S_ZD_ETA])  # eq. 2-58
+        zdd_eta = a_z - ver.d * s[S_ZD_ETA] - ver.e * s[S_Z_ETA]  # eq. 2-59
+        dj_deta_z = ((zdd - a_z) * zdd_eta + ver.b * zz * s[S_Z_ETA]
+                     + ver.c * zd * s[S_ZD_ETA])  # eq. 2-58
         eta_z_rate = -ver.k_eta * dj_deta_z + ver.ki_eta * (ver.eta_0 - eta_z)  # eq. 2-57
-        eta_z_rate = _gain_rate(eta_z_rate, eta_z, ver.eta_min, ver.eta_max, ver.eta_rate_min)
+        eta_z_rate = gain_rate(eta_z_rate, eta_z, ver.eta_min, ver.eta_max, ver.eta_rate_min)
 
         # ---- directional, eq. 2-61 .. 2-66
-        eta_p = s[..., ETA_PSI]
+        eta_p = s[ETA_PSI]
         psd = eta_p * psi_a - dirn.e * psi  # eq. 2-61
-        psd_eta = psi_a - dirn.e * s[..., S_PSI_ETA]  # eq. 2-65
-        dj_deta_p = (psd - psi_a) * psd_eta + dirn.b * psi * s[..., S_PSI_ETA]  # eq. 2-64
+        psd_eta = psi_a - dirn.e * s[S_PSI_ETA]  # eq. 2-65
+        dj_deta_p = (psd - psi_a) * psd_eta + dirn.b * psi * s[S_PSI_ETA]  # eq. 2-64
         eta_p_rate = -dirn.k_eta * dj_deta_p + dirn.ki_eta * (dirn.eta_0 - eta_p)  # eq. 2-63
-        eta_p_rate = _gain_rate(eta_p_rate, eta_p, dirn.eta_min, dirn.eta_max,
-                                dirn.eta_rate_min)
+        eta_p_rate = gain_rate(eta_p_rate, eta_p, dirn.eta_min, dirn.eta_max,
+                               dirn.eta_rate_min)
 
-        comps: list[FloatArray] = [xd] * STATE_SIZE
-        comps[X], comps[XD], comps[THETA] = xd, xdd, thd
-        comps[LAMBDA_X], comps[DELTA_X] = lam_rate, dlt_rate
-        comps[S_X_LAMBDA], comps[S_XD_LAMBDA] = s[..., S_XD_LAMBDA], xdd_lam
-        comps[S_X_DELTA], comps[S_XD_DELTA] = s[..., S_XD_DELTA], xdd_dlt
-        comps[S_THETA_DELTA] = thd_dlt
-        comps[Y], comps[YD], comps[PHI] = yd, ydd, phd
-        comps[LAMBDA_Y], comps[DELTA_Y] = lam_y_rate, dlt_y_rate
-        comps[S_Y_LAMBDA], comps[S_YD_LAMBDA] = s[..., S_YD_LAMBDA], ydd_lam
-        comps[S_Y_DELTA], comps[S_YD_DELTA] = s[..., S_YD_DELTA], ydd_dlt
-        comps[S_PHI_DELTA] = phd_dlt
-        comps[Z], comps[ZD], comps[ETA_Z] = zd, zdd, eta_z_rate
-        comps[S_Z_ETA], comps[S_ZD_ETA] = s[..., S_ZD_ETA], zdd_eta
-        comps[PSI], comps[ETA_PSI], comps[S_PSI_ETA] = psd, eta_p_rate, psd_eta
-        deriv = np.stack(np.broadcast_arrays(*comps), axis=-1)
-        accel = np.stack(np.broadcast_arrays(xdd, ydd, zdd), axis=-1)
-        return WashoutEvaluation(derivative=deriv, a_inertial_mps2=a_i,
-                                 euler_rates_input_radps=rates,
-                                 platform_acceleration_mps2=accel)
+        d = [
+            xd, xdd, thd, lam_rate, dlt_rate,  # X, XD, THETA, LAMBDA_X, DELTA_X
+            s[S_XD_LAMBDA], xdd_lam, s[S_XD_DELTA], xdd_dlt, thd_dlt,  # sensitivities
+            yd, ydd, phd, lam_y_rate, dlt_y_rate,  # Y, YD, PHI, LAMBDA_Y, DELTA_Y
+            s[S_YD_LAMBDA], ydd_lam, s[S_YD_DELTA], ydd_dlt, phd_dlt,  # sensitivities
+            zd, zdd, eta_z_rate, s[S_ZD_ETA], zdd_eta,  # Z, ZD, ETA_Z, S_Z_ETA, S_ZD_ETA
+            psd, eta_p_rate, psd_eta,  # PSI, ETA_PSI, S_PSI_ETA
+        ]
+        return d, [xdd, ydd, zdd]
 
 
 def pose_from_state(state: ArrayLike) -> FloatArray:

@@ -1,0 +1,89 @@
+# Copyright 2026 The motion_cueing authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Console script ``motion_cueing_offline``: run a seed test case without ROS (3.4.2).
+
+Writes DIR/signals.csv (every signal), DIR/fig_3_12_inputs.png and
+DIR/fig_3_13_platform.png. Bad arguments: one line on stderr, exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+import sys
+from typing import NoReturn, Sequence
+
+from motion_cueing.params import load_params, ParamsError
+
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f'{self.prog}: error: {message}\n')
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog='motion_cueing_offline',
+        description=('Run one of the seed\'s motion cueing test cases (thesis 3.4.2: '
+                     'a surge specific-force pulse) through the offline closed loop '
+                     '(input transform, adaptive cueing, actuator transformation, '
+                     'actuator model, inverse transformation) without ROS, and write '
+                     'every signal as CSV plus the Fig. 3.12 and Fig. 3.13 plots.'),
+        epilog=('Cases: 1 (2 m/s^2 pulse), 1A (3 m/s^2), 1B (3 m/s^2 with the command '
+                'stroke cut, the pitch misses its tilt target). Outputs in DIR: '
+                'signals.csv, fig_3_12_inputs.png, fig_3_13_platform.png.'))
+    p.add_argument('--case', required=True, metavar='NAME',
+                   help="test case name from the config (seed: '1', '1A', '1B')")
+    p.add_argument('--out', required=True, metavar='DIR', type=Path,
+                   help='output directory (created if missing)')
+    p.add_argument('--config', metavar='FILE', type=Path, default=None,
+                   help='ROS 2 parameters YAML (default: the packaged seed defaults)')
+    p.add_argument('--duration-s', metavar='T', type=float, default=None,
+                   help='run length, s (default: the case duration, 50 s)')
+    return p
+
+
+def _fail(message: str) -> int:
+    print(f'motion_cueing_offline: error: {message}', file=sys.stderr)
+    return EXIT_USAGE
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; return the exit status (0 ok, 2 bad arguments or input)."""
+    args = _parser().parse_args(argv)
+    # Imported here so that --help and argument errors stay fast.
+    from motion_cueing.cueing import CueingInputError
+    from motion_cueing.kinematics import KinematicsError
+    from motion_cueing.signals import SignalError
+    from motion_cueing.simulation import run_case, SimulationError, write_csv
+
+    if args.duration_s is not None and not (0.0 < args.duration_s < 1e6):
+        return _fail(f'--duration-s must be > 0, got {args.duration_s}')
+    try:
+        params = load_params(args.config)
+        params.case(args.case)
+        result = run_case(params, args.case, duration_s=args.duration_s)
+    except (ParamsError, CueingInputError, KinematicsError, SignalError,
+            SimulationError) as exc:
+        return _fail(str(exc))
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+        csv_path = write_csv(result, args.out / 'signals.csv')
+        from motion_cueing.plotting import save_figures
+        fig_paths = save_figures(result, args.out)
+    except OSError as exc:
+        return _fail(f'cannot write to {args.out}: {exc.strerror or exc}')
+    n_clamped = int(result.clamped.any(axis=1).sum())
+    print(f'case {result.name}: {result.time_s.size} samples at {result.rate_hz:g} Hz, '
+          f'command stroke +-{result.command_stroke_m:g} m, '
+          f'{n_clamped} samples with clamped actuator commands')
+    for path in (csv_path, *fig_paths):
+        print(f'wrote {path}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
