@@ -16,7 +16,7 @@ the same dt over the same inputs reproduces the commands exactly.
 from __future__ import annotations
 
 import csv
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 import math
 from pathlib import Path
 
@@ -199,4 +199,4 @@ def write_csv(result: SimulationResult, path: str | Path) -> Path:
 
 
 __all__ = ['SimulationError', 'SimulationResult', 'run_case', 'run_signal', 'write_csv',
-           'csv_columns', 'result_table', 'fields']
+           'csv_columns', 'result_table']

@@ -6,7 +6,10 @@ The four adaptive washout channels of seed 2.2.2.3 (eq. 2-28 .. 2-66, Table 2.1)
 Frame transformations of 2.2.2.2 are done here too, because they depend on the
 platform attitude that the filters integrate: a_i = B f_c' + (0, 0, g) (eq. 2-18,
 2-20) and the Euler-rate command T_E^-1 omega' (eq. 2-26, 2-27), with B and T_E
-taken at the platform's current commanded angles (the filter outputs).
+taken at the platform's current commanded angles (the filter outputs). B is the
+matrix printed in eq. 2-17 (correct); the product of the elementary matrices as
+printed in eq. 2-15/2-16 is not equal to it: those matrices are frame (passive)
+rotations, and 2-17 is (B_phi B_theta B_psi)^t (tested).
 
 One state vector (``STATE_SIZE`` values, index constants below) holds the filter
 states, the adaptive gains and the sensitivities. The seed writes the sensitivity
