@@ -17,8 +17,11 @@ equations as second derivatives (2-33, 2-34, 2-47, 2-48, 2-59) and uses
 d theta / d delta_x without saying where it comes from (2-36); here every
 sensitivity is an integrated state (SEED_NOTES item 5): dX/dlambda, dXdot/dlambda,
 dX/ddelta, dXdot/ddelta, dtheta/ddelta, the same for the lateral channel,
-dZ/deta, dZdot/deta and dpsi/deta. The derivative function works on any leading
-batch shape ``(..., STATE_SIZE)``.
+dZ/deta, dZdot/deta and dpsi/deta. They follow the seed's independence
+assumptions (eq. 2-39 .. 2-41, 2-53, 2-54): cross-channel terms and the attitude
+dependence of T_E^-1 are neglected, so they are exact derivatives of the filter
+for single-channel input (tested against finite differences). The derivative
+function works on any leading batch shape ``(..., STATE_SIZE)``.
 
 Gains follow the steepest descent (2-30, 2-44, 2-57, 2-63), then the lower bound
 on their rate (2-38, 2-52, 2-60, 2-66, SEED_NOTES item 12), then the gain bounds
