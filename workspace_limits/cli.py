@@ -216,13 +216,13 @@ def _run_one(kind: str, value: Any, out_dir: Path, params: MotionCueingParams,
 
     start = time.perf_counter()
     recording = _load(kind, value, params, args)
-    say(f'read {recording.samples_used} pose samples from {recording.source} '
-        f'({time.perf_counter() - start:.1f} s, {sum(recording.skipped.values())} skipped)')
     if recording.samples_used == 0:
         raise ReportInputError(f'{value}: no usable pose sample (all '
                                f'{recording.total_samples} skipped: '
                                + ', '.join(f'{k} {v}' for k, v in recording.skipped.items())
                                + ')')
+    say(f'read {recording.samples_used} pose samples from {recording.source} '
+        f'({time.perf_counter() - start:.1f} s, {sum(recording.skipped.values())} skipped)')
     return build_report(recording, params, options, out_dir, progress=say)
 
 
@@ -324,8 +324,9 @@ def _run_many(args: argparse.Namespace, params: MotionCueingParams, options: Rep
     results: dict[str, tuple[dict[str, Any] | None, str | None]] = {}
     workers = min(args.jobs, len(jobs))
     start = time.perf_counter()
-    context = multiprocessing.get_context('fork' if sys.platform.startswith('linux')
-                                          else 'spawn')
+    # Not fork: the parent may already run numba's thread pool, and forking a
+    # process with threads can leave the child dead-locked or killed.
+    context = multiprocessing.get_context('spawn')
     with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
         futures = [pool.submit(_worker, job) for job in jobs]
         for done, future in enumerate(as_completed(futures), start=1):

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+import warnings
 
 import numpy as np
 from numpy.typing import NDArray
@@ -243,7 +244,9 @@ def _read_csv(path: Path, columns: tuple[str, ...]) -> FloatArray:
     try:
         with path.open('r', encoding='utf-8') as stream:
             header = stream.readline()
-            data = np.loadtxt(stream, delimiter=',', dtype=np.float64, ndmin=2)
+            with warnings.catch_warnings():  # "no data" is reported below, as an error
+                warnings.simplefilter('ignore', UserWarning)
+                data = np.loadtxt(stream, delimiter=',', dtype=np.float64, ndmin=2)
     except UnicodeDecodeError:
         raise ReportInputError(f'{path} is not a text CSV file') from None
     except ValueError as exc:
