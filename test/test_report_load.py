@@ -177,6 +177,25 @@ def test_cdr_parser_matches_rosbags_deserialiser(tmp_path):
         parse_messages([raws_pose[1][:30]], 'geometry_msgs/msg/PoseStamped', '/p', deser)
 
 
+def test_seed_method_option_uses_the_seed_search(tmp_path):
+    from workspace_limits.seed_method import seed_limits
+
+    poses = feasible_poses(6, seed=21)
+    path = tmp_path / 'p.csv'
+    np.savetxt(path, np.column_stack([np.arange(6) * 0.5, poses]), delimiter=',', comments='',
+               header='time_s,x,y,z,roll,pitch,yaw', fmt='%.17g')
+    out = tmp_path / 'out'
+    assert main(['--poses-csv', str(path), '--out', str(out), '--method', 'steepest_descent',
+                 '--step', '0.02', '--stroke-m', '0.6', '--quiet', '--no-figures']) == 0
+    _, data = read_limits_csv(out / 'limits.csv')
+    want = seed_limits(poses, GEOMETRY, 0.6, targets_lower=PARAMS.limits.table_3_1_lower,
+                       targets_upper=PARAMS.limits.table_3_1_upper, step=0.02,
+                       max_iterations=PARAMS.limits.seed_max_iterations,
+                       min_gradient=PARAMS.limits.seed_min_gradient)
+    np.testing.assert_array_equal(data[:, 7::2], want.lower)
+    np.testing.assert_array_equal(data[:, 8::2], want.upper)
+
+
 def test_quaternion_to_euler_inverts_rotation():
     rpy = random_poses(500, seed=9, scale=4.0)[:, 3:6]
     q = euler_to_quaternion(rpy) * 3.0  # not normalised: must not matter

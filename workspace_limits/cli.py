@@ -21,6 +21,8 @@ from typing import Any, NoReturn, Sequence
 from motion_cueing.params import DOF_NAMES, load_params, MotionCueingParams, ParamsError
 from workspace_limits.bag_io import ReportInputError
 from workspace_limits.compute import make_settings, METHODS
+from workspace_limits.exact import LimitsError
+from workspace_limits.filtering import FilterError
 from workspace_limits.load import (EXTENSIONS_TOPIC, load_bag, load_extensions_csv,
                                    load_poses_csv, POSE_TOPIC, Recording, static_pose)
 from workspace_limits.pipeline import build_report, ReportOptions
@@ -307,7 +309,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 sys.stderr.write(f'{PROG}: report in {args.out}/\n')
             return 0
         return _run_many(args, params, options, verbose)
-    except (ReportInputError, ParamsError) as exc:
+    except (ReportInputError, ParamsError, LimitsError, FilterError) as exc:
         return _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
     except OSError as exc:
         return _fail(f'{exc.filename or ""}: {exc.strerror or exc}')

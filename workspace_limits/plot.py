@@ -131,7 +131,7 @@ def static_limits(recording: Recording, limits: TrajectoryLimits, path: Path) ->
     """
     plt = _pyplot()
     pose = recording.pose[0]
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), constrained_layout=True)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5), constrained_layout=True)
     for ax, ks, unit in ((axes[0], (0, 1, 2), 'm'), (axes[1], (3, 4, 5), 'deg')):
         for row, k in enumerate(ks):
             s = _scale(k)
@@ -147,9 +147,11 @@ def static_limits(recording: Recording, limits: TrajectoryLimits, path: Path) ->
             ax.plot([pose[k] * s], [row], 'kD', label='pose' if row == 0 else None)
         ax.set_yticks(range(3))
         ax.set_yticklabels([DOF_NAMES[k] for k in ks])
+        ax.set_ylim(2.6, -0.6)  # first DOF on top
+        ax.margins(x=0.08)
         ax.set_xlabel(f'value [{unit}] (other five DOF held at the pose)')
         ax.grid(True, axis='x', alpha=0.3)
-        ax.legend(loc='lower right', fontsize=8)
+        ax.legend(loc='upper center', bbox_to_anchor=(0.5, -0.2), ncol=3, fontsize=8)
     feasible = bool(limits.feasible[0])
     text = ', '.join(f'{d}={v:.4g}' for d, v in zip(DOF_NAMES, pose))
     fig.suptitle('Workspace limits of one pose (m, rad): ' + text
@@ -202,9 +204,13 @@ def actuator_extensions(recording: Recording, path: Path, *, stroke_m: float,
             ax.plot(cm[0], cm[1][:, i], color='tab:orange', ls='--', lw=1.0, label='command')
         if fb is not None:
             ax.plot(fb[0], fb[1][:, i], color='black', lw=1.0, label='feedback')
-        for value, style, label in ((stroke_m, ':', f'stroke +-{stroke_m:g} m'),
-                                    (usable_stroke_m, '-.', f'usable +-{usable_stroke_m:g} m'),
-                                    (limit_stroke_m, '-', f'limits +-{limit_stroke_m:g} m')):
+        lines = [(stroke_m, ':', f'stroke +-{stroke_m:g} m')]
+        if abs(limit_stroke_m - usable_stroke_m) > 1e-12:
+            lines += [(usable_stroke_m, '-.', f'usable +-{usable_stroke_m:g} m'),
+                      (limit_stroke_m, '-', f'limits +-{limit_stroke_m:g} m')]
+        else:
+            lines.append((usable_stroke_m, '-', f'usable = limits +-{usable_stroke_m:g} m'))
+        for value, style, label in lines:
             ax.axhline(value, color='tab:red', ls=style, lw=0.8, label=label)
             ax.axhline(-value, color='tab:red', ls=style, lw=0.8)
         ax.set_ylabel(f'actuator {i + 1} extension [m]')
