@@ -19,6 +19,7 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools', 'numpy', 'numba', 'rosbags', 'matplotlib', 'PyYAML'],
+    extras_require={'flight': ['jsbsim']},
     zip_safe=True,
     maintainer='motion_cueing maintainers',
     maintainer_email='maintainers@motion-cueing.invalid',

@@ -16,6 +16,10 @@ from typing import NoReturn, Sequence
 
 from motion_cueing.params import load_params, ParamsError
 
+# Names only (the flight model itself is imported when used).
+FLIGHT_SCENARIOS = ('b737_takeoff', 'b737_cruise_doublets')
+FLIGHT_DEFAULT_DURATION_S = 60.0
+
 EXIT_USAGE = 2
 
 
@@ -35,8 +39,13 @@ def _parser() -> argparse.ArgumentParser:
         epilog=('Cases: 1 (2 m/s^2 pulse), 1A (3 m/s^2), 1B (3 m/s^2 with the command '
                 'stroke cut, the pitch misses its tilt target). Outputs in DIR: '
                 'signals.csv, fig_3_12_inputs.png, fig_3_13_platform.png.'))
-    p.add_argument('--case', required=True, metavar='NAME',
-                   help="test case name from the config (seed: '1', '1A', '1B')")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument('--case', metavar='NAME',
+                     help="test case name from the config (seed: '1', '1A', '1B')")
+    src.add_argument('--flight', metavar='SCENARIO', choices=FLIGHT_SCENARIOS,
+                     help=('instead of a test case, a JSBSim Boeing 737 flight at the '
+                           'config rate_hz: ' + ', '.join(FLIGHT_SCENARIOS)
+                           + ' (default duration 60 s)'))
     p.add_argument('--out', required=True, metavar='DIR', type=Path,
                    help='output directory (created if missing)')
     p.add_argument('--config', metavar='FILE', type=Path, default=None,
@@ -58,14 +67,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     from motion_cueing.cueing import CueingInputError
     from motion_cueing.kinematics import KinematicsError
     from motion_cueing.signals import SignalError
-    from motion_cueing.simulation import run_case, SimulationError, write_csv
+    from motion_cueing.simulation import run_case, run_signal, SimulationError, write_csv
 
     if args.duration_s is not None and not (0.0 < args.duration_s < 1e6):
         return _fail(f'--duration-s must be > 0, got {args.duration_s}')
     try:
         params = load_params(args.config)
-        params.case(args.case)
-        result = run_case(params, args.case, duration_s=args.duration_s)
+        if args.flight is not None:
+            from motion_cueing.flight_model import FlightModelError, record_flight
+            duration = args.duration_s or FLIGHT_DEFAULT_DURATION_S
+            try:
+                flight = record_flight(args.flight, params.rate_hz, duration)
+            except FlightModelError as exc:
+                return _fail(str(exc))
+            result = run_signal(params, flight, params.rate_hz, duration, name=args.flight)
+        else:
+            params.case(args.case)
+            result = run_case(params, args.case, duration_s=args.duration_s)
     except (ParamsError, CueingInputError, KinematicsError, SignalError,
             SimulationError) as exc:
         return _fail(str(exc))
