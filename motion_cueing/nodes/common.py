@@ -153,6 +153,17 @@ def make_executor(context: rclpy.context.Context | None = None, *, events: bool 
     return SingleThreadedExecutor(context=context)
 
 
+def spin(executor: rclpy.executors.Executor, context: rclpy.context.Context | None = None
+         ) -> None:
+    """Spin until the context shuts down (Ctrl-C, SIGTERM).
+
+    EventsExecutor.spin() of rclpy 7.1.6 does not return when a signal shuts the
+    context down, so spin in bounded slices and check.
+    """
+    while rclpy.ok(context=context):
+        executor.spin_once(timeout_sec=0.1)
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Run one node as a console script (Jazzy pattern); return the exit status.
 
@@ -165,7 +176,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
         node = factory()
         executor = make_executor()
         executor.add_node(node)
-        executor.spin()
+        spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParamsError, NodeConfigError, ValueError) as exc:

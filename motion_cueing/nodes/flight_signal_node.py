@@ -167,7 +167,10 @@ def main(args: Sequence[str] | None = None) -> int:
         executor = make_executor()
         executor.add_node(node)
         if node._end == 'stop':
-            executor.spin_until_future_complete(node.done)
+            # spin_once in a loop: EventsExecutor.spin_until_future_complete never returned
+            # here (rclpy 7.1.6).
+            while not node.done.done() and rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
             time.sleep(0.2)  # let reliable transport deliver the tail
         else:
             executor.spin()

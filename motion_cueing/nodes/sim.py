@@ -1,0 +1,322 @@
+# Copyright 2026 The motion_cueing authors
+# SPDX-License-Identifier: Apache-2.0
+"""Closed-loop simulator ``motion_cueing_sim`` (INTERFACES.md; seed Fig. 2.5 / 3.9, 3.4).
+
+``motion_cueing_sim --case NAME --out BAG [--duration-s T] [--storage mcap|sqlite3]
+[--params-file FILE] [--processes] [--time-scale X]`` runs the flight-signal
+publisher for a test case, the cueing node, the simulated platform, the
+inverse-kinematics node and the live workspace-limits node, and records every topic
+of the package into the new rosbag2 directory BAG. By default all nodes share one
+process and one executor (manual composition); ``--processes`` starts each node as
+its own process. The signal starts only once every subscription has matched and
+the run ends by itself when the answers to the last sample are recorded. Case 1B's
+``command_stroke_m`` is applied to the cueing node's command clamp. ``--time-scale``
+> 1 runs faster than real time (the stamps stay those of the scenario).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+from typing import Any, Sequence
+
+from motion_cueing.nodes.common import (ACTUATOR_COMMAND_TOPIC, ACTUATOR_FEEDBACK_TOPIC,
+                                        DIAG_IK_TOPIC, IMU_TOPIC, OneLineArgumentParser,
+                                        PLATFORM_POSE_TOPIC, TOPIC_TYPES,
+                                        WORKSPACE_LIMITS_TOPIC)
+from motion_cueing.params import load_params, MotionCueingParams, ParamsError, TestCase
+
+#: Subscriptions each published topic must have matched before the signal starts
+#: (the recorder on every topic, plus the next node of the loop on the chain topics).
+EXPECTED_SUBSCRIPTIONS = {IMU_TOPIC: 2, ACTUATOR_COMMAND_TOPIC: 2, ACTUATOR_FEEDBACK_TOPIC: 2,
+                          PLATFORM_POSE_TOPIC: 2}
+# In the simulator the input ends with the scenario by design: keep the cueing node
+# engaged (no settling commands with the node's clock in the bag) until it closes.
+SIM_STALE_TIMEOUT_S = 30.0
+MATCH_TIMEOUT_S = 60.0
+FINISH_TIMEOUT_S = 20.0
+
+
+class SimError(ValueError):
+    """The simulator cannot run with these arguments or did not complete."""
+
+
+def _parser() -> OneLineArgumentParser:
+    p = OneLineArgumentParser(prog='motion_cueing_sim',
+                              description='Closed-loop motion cueing simulation into a bag.')
+    p.add_argument('--case', required=True, help='test case name (1, 1A, 1B)')
+    p.add_argument('--out', required=True, help='rosbag2 directory to create (must not exist)')
+    p.add_argument('--duration-s', type=float, default=None,
+                   help='run length, s (default: the case duration)')
+    p.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
+    p.add_argument('--params-file', default=None, help='ROS 2 parameters YAML')
+    p.add_argument('--processes', action='store_true',
+                   help='run each node as its own process instead of one executor')
+    p.add_argument('--time-scale', type=float, default=1.0,
+                   help='publish the signal this many times faster than real time')
+    return p
+
+
+def _check(opts: Any) -> tuple[MotionCueingParams, TestCase, float]:
+    params = load_params(opts.params_file)
+    case = params.case(opts.case)
+    duration_s = case.duration_s if opts.duration_s is None else opts.duration_s
+    if not duration_s > 0.0 or duration_s == float('inf'):
+        raise SimError(f'--duration-s must be > 0, got {opts.duration_s}')
+    if int(round(duration_s * case.rate_hz)) < 1:
+        raise SimError(f'--duration-s {duration_s} is shorter than one sample')
+    if not opts.time_scale > 0.0 or opts.time_scale == float('inf'):
+        raise SimError(f'--time-scale must be > 0, got {opts.time_scale}')
+    out = Path(opts.out)
+    if out.exists():
+        raise SimError(f'{out} exists already; choose a new bag directory')
+    if not out.absolute().parent.is_dir():
+        raise SimError(f'parent directory of {out} does not exist')
+    return params, case, float(duration_s)
+
+
+def _node_parameters(case: TestCase, duration_s: float, time_scale: float
+                     ) -> dict[str, dict[str, Any]]:
+    """Return the per-node parameter overrides of a simulator run."""
+    rate = {'rate_hz': float(case.rate_hz)}
+    return {
+        'flight_signal_node': {'signal': 'case', 'case': case.name,
+                               'run_duration_s': float(duration_s),
+                               'time_scale': float(time_scale),
+                               'wait_for_subscribers': EXPECTED_SUBSCRIPTIONS[IMU_TOPIC],
+                               'end_behavior': 'stop'},
+        'cueing_node': {**rate, 'command_stroke_m': float(case.command_stroke_m),
+                        'stale_timeout_s': SIM_STALE_TIMEOUT_S},
+        'platform_sim_node': dict(rate),
+        'inverse_kinematics_node': {},
+        'workspace_limits_node': {},
+    }
+
+
+# ------------------------------------------------------------------ one process
+
+def _all_matched(nodes: Sequence[Any]) -> bool:
+    for node in nodes:
+        for pub in node.publishers:
+            topic = pub.topic_name.lstrip('/')
+            if topic not in TOPIC_TYPES:
+                continue  # /rosout, /parameter_events
+            if pub.get_subscription_count() < EXPECTED_SUBSCRIPTIONS.get(topic, 1):
+                return False
+    return True
+
+
+def run_in_process(opts: Any, case: TestCase, duration_s: float) -> int:
+    """Run every node in this process with one executor; return the exit status."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from motion_cueing.nodes.bag_recorder import BagRecorderNode
+    from motion_cueing.nodes.common import make_executor
+    from motion_cueing.nodes.cueing_node import CueingNode
+    from motion_cueing.nodes.flight_signal_node import FlightSignalNode
+    from motion_cueing.nodes.inverse_kinematics_node import InverseKinematicsNode
+    from motion_cueing.nodes.platform_sim_node import PlatformSimNode
+    from motion_cueing.nodes.workspace_limits_node import WorkspaceLimitsNode
+
+    args = ['motion_cueing_sim']
+    if opts.params_file:
+        args += ['--ros-args', '--params-file', str(opts.params_file)]
+    context = rclpy.Context()
+    rclpy.init(args=args, context=context)
+    overrides = _node_parameters(case, duration_s, opts.time_scale)
+
+    def kw(name: str) -> dict[str, Any]:
+        return {'context': context,
+                'parameter_overrides': [Parameter(k, value=v)
+                                        for k, v in overrides[name].items()]}
+
+    nodes: list[Any] = []
+    recorder = None
+    try:
+        fo = dict(overrides['flight_signal_node'], autostart=False)
+        flight = FlightSignalNode(context=context,
+                                  parameter_overrides=[Parameter(k, value=v)
+                                                       for k, v in fo.items()])
+        nodes.append(flight)
+        nodes.append(CueingNode(**kw('cueing_node')))
+        platform = PlatformSimNode(**kw('platform_sim_node'))
+        nodes.append(platform)
+        ik = InverseKinematicsNode(**kw('inverse_kinematics_node'))
+        nodes.append(ik)
+        limits = WorkspaceLimitsNode(**kw('workspace_limits_node'))
+        nodes.append(limits)
+        recorder = BagRecorderNode(opts.out, storage=opts.storage, context=context)
+        nodes.append(recorder)
+        executor = make_executor(context)
+        for node in nodes:
+            executor.add_node(node)
+        _spin_until(executor, lambda: _all_matched(nodes), MATCH_TIMEOUT_S,
+                    'subscriptions did not match')
+        _spin_for(executor, 0.3)  # matched endpoints settle before the first message
+        flight.start()
+        _spin_until(executor, flight.done.done, duration_s / opts.time_scale + FINISH_TIMEOUT_S,
+                    'flight signal did not finish')
+        n = flight.published
+        counts = recorder.counts
+
+        def finished() -> bool:
+            def c(topic: str) -> int:
+                return counts.get('/' + topic, 0)
+            return (c(IMU_TOPIC) >= n and platform.steps >= n
+                    and c(ACTUATOR_FEEDBACK_TOPIC) >= n and c(DIAG_IK_TOPIC) >= n
+                    and c(PLATFORM_POSE_TOPIC) >= ik.solved
+                    and limits.published >= ik.solved
+                    and c(WORKSPACE_LIMITS_TOPIC) >= ik.solved)
+
+        _spin_until(executor, finished, FINISH_TIMEOUT_S, 'not every answer was recorded')
+        _spin_for(executor, 0.1)  # the last diagnostics of the same samples
+        recorder.close()
+        print(f'motion_cueing_sim: case {case.name}, {n} samples, {recorder.total} messages '
+              f'in {opts.out}', file=sys.stderr)
+        return 0
+    finally:
+        if recorder is not None:
+            recorder.close()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def _spin_until(executor: Any, condition: Any, timeout_s: float, what: str) -> None:
+    end = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > end:
+            raise SimError(f'{what} within {timeout_s:.0f} s')
+        executor.spin_once(timeout_sec=0.02)
+
+
+def _spin_for(executor: Any, duration_s: float) -> None:
+    end = time.monotonic() + duration_s
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.01)
+
+
+# ---------------------------------------------------------------- many processes
+
+def _ros_args(params_file: str | None, values: dict[str, Any]) -> list[str]:
+    args = ['--ros-args']
+    if params_file:
+        args += ['--params-file', str(params_file)]
+    for key, value in values.items():
+        text = ('true' if value else 'false') if isinstance(value, bool) else (
+            repr(value) if isinstance(value, float) else str(value))
+        if isinstance(value, str):
+            text = f"'{value}'"  # keep '1' a string, not an integer
+        args += ['-p', f'{key}:={text}']
+    return args
+
+
+def run_processes(opts: Any, case: TestCase, duration_s: float) -> int:
+    """Run each node as its own process; return the exit status."""
+    import rclpy
+    from rclpy.node import Node
+    from sensor_msgs.msg import Imu
+
+    from diagnostic_msgs.msg import DiagnosticArray
+    from motion_cueing.nodes import msgs
+    from motion_cueing.nodes.common import stream_qos
+
+    overrides = _node_parameters(case, duration_s, opts.time_scale)
+    py = [sys.executable, '-m']
+    env = dict(os.environ)
+    procs: dict[str, subprocess.Popen[bytes]] = {}
+
+    def start(name: str, module: str, extra: list[str]) -> None:
+        procs[name] = subprocess.Popen(py + [module] + extra, env=env)
+
+    context = rclpy.Context()
+    rclpy.init(args=['motion_cueing_sim'], context=context)
+    monitor = Node('motion_cueing_sim', context=context)
+    seen = {'imu': 0, 'last_imu_ns': -1, 'last_ik_ns': -2}
+
+    def on_imu(msg: Imu) -> None:
+        seen['imu'] += 1
+        seen['last_imu_ns'] = msgs.stamp_to_ns(msg.header.stamp)
+
+    def on_ik(msg: DiagnosticArray) -> None:
+        seen['last_ik_ns'] = msgs.stamp_to_ns(msg.header.stamp)
+
+    monitor.create_subscription(Imu, IMU_TOPIC, on_imu, stream_qos())
+    monitor.create_subscription(DiagnosticArray, DIAG_IK_TOPIC, on_ik, stream_qos())
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(monitor)
+    try:
+        start('bag_recorder', 'motion_cueing.nodes.bag_recorder',
+              [str(opts.out), '--storage', opts.storage])
+        for name in ('cueing_node', 'platform_sim_node', 'inverse_kinematics_node',
+                     'workspace_limits_node'):
+            start(name, f'motion_cueing.nodes.{name}',
+                  _ros_args(opts.params_file, overrides[name]))
+
+        def matched() -> bool:
+            if any(p.poll() is not None for p in procs.values()):
+                raise SimError('a node process exited early: '
+                               + ', '.join(n for n, p in procs.items() if p.poll() is not None))
+            return (all(monitor.count_subscribers(t) >= k + (1 if t == IMU_TOPIC else 0)
+                        for t, k in EXPECTED_SUBSCRIPTIONS.items())
+                    and all(monitor.count_publishers(t) >= 1 for t in TOPIC_TYPES
+                            if t not in (IMU_TOPIC, 'aircraft/angular_acceleration')))
+
+        _spin_until(executor, matched, MATCH_TIMEOUT_S, 'node processes did not connect')
+        _spin_for(executor, 0.5)
+        flight_args = dict(overrides['flight_signal_node'])
+        flight_args['wait_for_subscribers'] = EXPECTED_SUBSCRIPTIONS[IMU_TOPIC] + 1
+        start('flight_signal_node', 'motion_cueing.nodes.flight_signal_node',
+              _ros_args(opts.params_file, flight_args))
+        flight = procs['flight_signal_node']
+        _spin_until(executor, lambda: flight.poll() is not None,
+                    duration_s / opts.time_scale + MATCH_TIMEOUT_S, 'flight signal did not end')
+        if flight.returncode != 0:
+            raise SimError(f'flight_signal_node exited with status {flight.returncode}')
+        _spin_until(executor, lambda: seen['last_ik_ns'] == seen['last_imu_ns'],
+                    FINISH_TIMEOUT_S, 'the last sample was not answered')
+        _spin_for(executor, 0.5)  # limits and diagnostics of the last sample
+        recorder = procs.pop('bag_recorder')
+        recorder.send_signal(signal.SIGINT)
+        if recorder.wait(timeout=FINISH_TIMEOUT_S) != 0:
+            raise SimError(f'bag_recorder exited with status {recorder.returncode}')
+        print(f"motion_cueing_sim: case {case.name}, {seen['imu']} samples in {opts.out} "
+              '(processes)', file=sys.stderr)
+        return 0
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for proc in procs.values():
+            try:
+                proc.wait(timeout=10.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        monitor.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Run the closed-loop simulator (console script ``motion_cueing_sim``)."""
+    opts = _parser().parse_args(sys.argv[1:] if args is None else list(args))
+    try:
+        _params, case, duration_s = _check(opts)
+        if opts.processes:
+            return run_processes(opts, case, duration_s)
+        return run_in_process(opts, case, duration_s)
+    except (ParamsError, SimError, ValueError) as exc:
+        print(f'motion_cueing_sim: error: {exc}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print('motion_cueing_sim: interrupted', file=sys.stderr)
+        return 130
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
