@@ -43,7 +43,7 @@ def _random_feasible(geometry: PlatformGeometry, n: int, seed: int,
     return poses[ok][:n]
 
 
-def _assert_close_to_bruteforce(poses, geometry, stroke_m=None, tol=1e-9):
+def _assert_close_to_bruteforce(poses, geometry, stroke_m=None, tol=1e-11):
     exact = dynamic_limits(poses, geometry, stroke_m)
     brute = bruteforce_limits(poses, geometry, stroke_m, n_scan=1500)
     np.testing.assert_array_equal(exact.feasible, brute.feasible)

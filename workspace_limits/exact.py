@@ -489,20 +489,22 @@ def bruteforce_limits(poses: ArrayLike, geometry: PlatformGeometry,
     ``2 (L + S)``, which no feasible pose can exceed; angles ``pi``, the cap of
     :func:`dynamic_limits`), feasibility is checked with
     :func:`motion_cueing.kinematics.actuator_vectors` at every step, and the first
-    infeasible step is bisected ``n_bisect`` times. A violation shorter than one
-    step (near tangency) can be missed. Same shapes as :func:`dynamic_limits`.
+    infeasible step is bisected ``n_bisect`` times. The pose itself is feasible
+    within ``FEASIBILITY_TOL_M``, as in :func:`dynamic_limits`; the steps are
+    checked against ``[-S, +S]`` exactly. A violation shorter than one step (near
+    tangency) can be missed. Same shapes as :func:`dynamic_limits`.
     """
     arr, single, stroke = _prepare(poses, geometry, stroke_m)
     length = geometry.neutral_length_m
 
-    def inside(p: FloatArray) -> BoolArray:
+    def inside(p: FloatArray, tol: float = 0.0) -> BoolArray:
         vec = actuator_vectors(p, geometry)
         ext = np.sqrt(np.einsum('...ij,...ij->...i', vec, vec)) - length
-        return np.all(np.abs(ext) <= stroke + FEASIBILITY_TOL_M, axis=-1)
+        return np.all(np.abs(ext) <= stroke + tol, axis=-1)
 
     n = arr.shape[0]
     feasible = np.all(np.isfinite(arr), axis=1)
-    feasible[feasible] = inside(arr[feasible])
+    feasible[feasible] = inside(arr[feasible], FEASIBILITY_TOL_M)
     lower = np.full((n, 6), np.nan)
     upper = np.full((n, 6), np.nan)
     idx_all = np.flatnonzero(feasible)
@@ -515,8 +517,8 @@ def bruteforce_limits(poses: ArrayLike, geometry: PlatformGeometry,
                 base = arr[idx]
                 trial = np.repeat(base[:, None, :], steps.size, axis=1)
                 trial[:, :, dof] += sign * steps
-                ok = inside(trial)  # (m, n_scan + 1); step 0 is feasible
-                bad = ~ok
+                bad = ~inside(trial)  # (m, n_scan + 1)
+                bad[:, 0] = False  # the pose itself: feasible within the tolerance
                 has_bad = np.any(bad, axis=1)
                 first = np.where(has_bad, np.argmax(bad, axis=1), steps.size - 1)
                 good_t = np.where(has_bad, steps[np.maximum(first - 1, 0)], span)
