@@ -129,6 +129,13 @@ def test_extension_source_through_fk(tmp_path, storage):
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['skipped_by_reason']['non_finite'] == 1
     assert summary['samples_used'] == 199
+    # An empty pose topic falls back to the feedback in auto mode.
+    w = BagWriter()
+    w.add_joints('/motion/actuator_feedback', t_ns[:50],
+                 actuator_extensions(poses[:50], GEOMETRY))
+    w.add_pose('/motion/platform_pose', [], np.zeros((0, 6)))
+    rec = load_bag(w.write(tmp_path / 'empty_pose', storage=storage), GEOMETRY)
+    assert rec.source == '/motion/actuator_feedback' and rec.samples_used == 50
     # --source pose on a bag without a pose topic is an error naming the topics.
     with pytest.raises(ReportInputError, match='actuator_feedback'):
         load_bag(bag, GEOMETRY, source='pose')

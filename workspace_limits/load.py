@@ -206,6 +206,11 @@ def load_bag(path: str | Path, geometry: PlatformGeometry, *, source: str = 'aut
     topics, series = read_bag_topics(path, wanted, resolve)
     main = series['pose'] if decided['source'] == 'pose' else series['extensions']
     if main.t_ns.size == 0:
+        if source == 'auto' and decided['source'] == 'pose' and 'extensions' in series \
+                and series['extensions'].t_ns.size:
+            # An empty pose topic (IK node not running): use the feedback instead.
+            return load_bag(path, geometry, source='extensions', pose_topic=pose_topic,
+                            extensions_topic=extensions_topic)
         raise ReportInputError(f'{path}: topic {main.topic} has no messages')
     t0 = int(main.t_ns[0])
     t_rel = (main.t_ns - t0).astype(np.float64) * 1e-9

@@ -80,7 +80,7 @@ def render(summary: dict[str, Any], figures: dict[str, str]) -> str:
         lines.append('None: the trajectory stayed clear of the limits, reached its tilt '
                      'targets and followed its commands within the thresholds.')
     lines += ['', '## Per DOF', '',
-              '| DOF | unit | range used | neutral range | min headroom lower (t) '
+              '| DOF | unit | range used | limits at the neutral pose | min headroom lower (t) '
               '| min headroom upper (t) | time near a limit | smallest available range '
               '(of neutral, t) |',
               '|---|---|---|---|---|---|---|---|']

@@ -119,19 +119,34 @@ def _fmt(value: float, dof: int) -> str:
 
 
 def _best_lag(time_s: FloatArray, cmd: FloatArray, ach: FloatArray,
-              max_lag_s: float = 2.0, max_points: int = 20000) -> float:
-    """Return the delay (s, >= 0) that best aligns ``ach`` with ``cmd`` (least squares)."""
+              max_lag_s: float = 2.0, max_points: int = 1 << 21) -> float:
+    """Return the delay (s, 0 .. ``max_lag_s``) that best aligns ``ach`` with ``cmd``.
+
+    Both are resampled on a uniform grid at the median sample spacing; the lag
+    with the least mean squared difference over the overlap is taken (computed
+    for all lags at once with an FFT correlation).
+    """
     ok = np.isfinite(cmd) & np.isfinite(ach)
     t, c, a = time_s[ok], cmd[ok], ach[ok]
     if t.size < 4 or t[-1] - t[0] <= 0.0:
         return 0.0
     dt = max(float(np.median(np.diff(t))), (t[-1] - t[0]) / max_points)
+    if dt <= 0.0:
+        return 0.0
     grid = np.arange(t[0], t[-1], dt)
-    cg, ag = np.interp(grid, t, c), np.interp(grid, t, a)
-    lags = np.arange(0, int(max_lag_s / dt) + 1)
-    lags = lags[lags < grid.size // 2]
-    errs = np.array([np.mean((ag[k:] - cg[:grid.size - k]) ** 2) for k in lags])
-    return float(lags[int(np.argmin(errs))] * dt)
+    cg = np.interp(grid, t, c)
+    ag = np.interp(grid, t, a)
+    n = grid.size
+    max_lag = min(int(max_lag_s / dt), n // 2)
+    lags = np.arange(max_lag + 1)
+    # Mean squared error of a[k:] - c[:n-k] for every lag k: the squared sums from
+    # cumulative sums, the cross term from one FFT correlation.
+    size = 1 << int(np.ceil(np.log2(2 * n)))
+    cross = np.fft.irfft(np.fft.rfft(ag, size) * np.conj(np.fft.rfft(cg, size)), size)
+    a2 = np.concatenate([[0.0], np.cumsum(ag[::-1] ** 2)])[::-1]  # a2[k] = sum a[k:]^2
+    c2 = np.concatenate([[0.0], np.cumsum(cg ** 2)])  # c2[m] = sum c[:m]^2
+    err = (a2[lags] + c2[n - lags] - 2.0 * cross[lags]) / (n - lags)
+    return float(lags[int(np.argmin(err))] * dt)
 
 
 # ------------------------------------------------------------------- evaluation
