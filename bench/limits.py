@@ -165,7 +165,7 @@ def _plot(out_dir: Path, result: dict[str, Any], brute_err: FloatArray,
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     tiny = 1e-18
     axes[0].hist(np.log10(brute_err + tiny), bins=60, color='C0')
-    axes[0].set_xlabel('log10 |exact - brute force| (m or rad)')
+    axes[0].set_xlabel('log10 |exact - brute force| (m or rad; exact zeros at -18)')
     axes[0].set_ylabel('limits')
     axes[0].set_title(f'exact vs dense scan + bisection, max {np.max(brute_err):.2g}')
     axes[1].hist(np.log10(seed_err + tiny), bins=60, alpha=0.6, color='C1',
