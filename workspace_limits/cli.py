@@ -135,34 +135,38 @@ def build_parser() -> argparse.ArgumentParser:
                      'limits, s (default limits.filter_tau_s; 0 = none). limits.csv is '
                      'always unfiltered')
     fin = p.add_argument_group('finding thresholds (docs/report.md)')
-    fin.add_argument('--near-limit-fraction', type=_fraction, default=th.near_limit_fraction,
+    fin.add_argument('--near-limit-fraction', metavar='F', type=_fraction,
+                     default=th.near_limit_fraction,
                      help='near_limit when the headroom is below this fraction of the DOF\'s '
                      'neutral range (default %(default)s)')
-    fin.add_argument('--range-restricted-fraction', type=_fraction,
+    fin.add_argument('--range-restricted-fraction', metavar='F', type=_fraction,
                      default=th.range_restricted_fraction,
                      help='range_restricted when more than this fraction of a DOF\'s neutral '
                      'range is taken by another DOF (default %(default)s)')
-    fin.add_argument('--range-cause-min', type=_fraction, default=th.range_cause_min,
+    fin.add_argument('--range-cause-min', metavar='F', type=_fraction,
+                     default=th.range_cause_min,
                      help='the DOF blamed for a restriction must be at least this fraction '
                      'of its neutral half-range out (default %(default)s)')
-    fin.add_argument('--tilt-min-rad', type=_nonneg, default=th.tilt_min_rad,
+    fin.add_argument('--tilt-min-rad', metavar='RAD', type=_nonneg, default=th.tilt_min_rad,
                      help='tilt targets below this are not checked, rad (default %(default)s)')
-    fin.add_argument('--tilt-min-duration-s', type=_nonneg, default=th.tilt_min_duration_s,
+    fin.add_argument('--tilt-min-duration-s', metavar='S', type=_nonneg,
+                     default=th.tilt_min_duration_s,
                      help='a tilt target must be held this long to be checked, s '
                      '(default %(default)s)')
-    fin.add_argument('--tilt-reached-fraction', type=_fraction,
+    fin.add_argument('--tilt-reached-fraction', metavar='F', type=_fraction,
                      default=th.tilt_reached_fraction,
                      help='tilt_target_not_reached when the peak tilt stays below this '
                      'fraction of the target although the limits allowed it (default '
                      '%(default)s)')
-    fin.add_argument('--tracking-min-excursion', type=_nonneg,
+    fin.add_argument('--tracking-min-excursion', metavar='X', type=_nonneg,
                      default=th.tracking_min_excursion,
                      help='DOF whose command stays within this (m or rad) are not checked '
                      'for tracking (default %(default)s)')
-    fin.add_argument('--tracking-attenuation', type=_fraction, default=th.tracking_attenuation,
+    fin.add_argument('--tracking-attenuation', metavar='F', type=_fraction,
+                     default=th.tracking_attenuation,
                      help='tracking_error when the achieved peak is more than this fraction '
                      'below the commanded one (default %(default)s)')
-    fin.add_argument('--tracking-lag-s', type=_nonneg, default=th.tracking_lag_s,
+    fin.add_argument('--tracking-lag-s', metavar='S', type=_nonneg, default=th.tracking_lag_s,
                      help='tracking_error when the achieved pose lags the command by more, s '
                      '(default %(default)s)')
     run = p.add_argument_group('running')
