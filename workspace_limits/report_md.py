@@ -45,6 +45,8 @@ def _num(value: Any, digits: int = 4) -> str:
     if value is None:
         return 'n/a'
     if isinstance(value, float):
+        if abs(value) < 1e-12:  # rounding noise of a DOF that did not move
+            return '0'
         return f'{value:.{digits}g}'
     return str(value)
 
