@@ -12,6 +12,7 @@ config (``cases.*``, SEED_NOTES item 10). Level flight is f = (0, 0, -g), omega 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -75,6 +76,14 @@ class Waveform:
         env = np.minimum(_ramp(t, t0, ramp), 1.0 - _ramp(t, end - ramp, ramp))
         env = np.where((t >= t0) & (t <= end), env, 0.0)
         return a * env * np.sin(2.0 * np.pi * self.frequency_hz * (t - t0))
+
+
+class SignalSource(Protocol):
+    """Anything that gives (f_cg_body_mps2 (N, 3), omega_body_radps (N, 3)) at times (N,)."""
+
+    def __call__(self, t_s: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Return the cueing inputs at ``t_s``."""
+        ...
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ from motion_cueing.actuator_model import ActuatorModel
 from motion_cueing.cueing import CueingPipeline, GAIN_NAMES
 from motion_cueing.kinematics import solve_poses
 from motion_cueing.params import DOF_NAMES, MotionCueingParams
-from motion_cueing.signals import case_signal, FlightSignal
+from motion_cueing.signals import case_signal, SignalSource
 
 FloatArray = NDArray[np.float64]
 
@@ -73,7 +73,7 @@ class SimulationResult:
     fk_converged: NDArray[np.bool_]
 
 
-def run_signal(params: MotionCueingParams, signal: FlightSignal, rate_hz: float,
+def run_signal(params: MotionCueingParams, signal: SignalSource, rate_hz: float,
                duration_s: float, command_stroke_m: float | None = None, *,
                name: str = 'signal') -> SimulationResult:
     """
