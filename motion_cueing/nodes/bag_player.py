@@ -19,11 +19,10 @@ from typing import Any, Sequence
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.utilities import remove_ros_args
 
 from motion_cueing.nodes.bag_recorder import message_class
 from motion_cueing.nodes.common import (declare, DEFAULT_QOS_DEPTH, OneLineArgumentParser,
-                                        stream_qos)
+                                        split_ros_args, stream_qos)
 
 
 class PlayerError(ValueError):
@@ -126,7 +125,8 @@ def main(args: Sequence[str] | None = None) -> int:
     parser.add_argument('--wait-for-subscribers', type=int, default=1, metavar='N',
                         help='wait until every topic has N subscriptions (default 1)')
     parser.add_argument('--wait-timeout-s', type=float, default=10.0)
-    opts = parser.parse_args(remove_ros_args(argv)[1:])
+    own_argv, ros_argv = split_ros_args(argv)
+    opts = parser.parse_args(own_argv)
     if not opts.fast and not opts.rate > 0.0:
         parser.error('--rate must be > 0 (or use --fast)')
     try:
@@ -135,7 +135,7 @@ def main(args: Sequence[str] | None = None) -> int:
     except PlayerError as exc:
         print(f'bag_player: error: {exc}', file=sys.stderr)
         return 2
-    rclpy.init(args=argv)
+    rclpy.init(args=ros_argv)
     node = None
     try:
         node = BagPlayerNode(topics, remap=remap)

@@ -23,10 +23,10 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 
 from motion_cueing.nodes.common import (declare, DEFAULT_QOS_DEPTH, NodeConfigError,
-                                        OneLineArgumentParser, stream_qos, TOPIC_TYPES)
+                                        OneLineArgumentParser, split_ros_args, stream_qos,
+                                        TOPIC_TYPES)
 
 STORAGES = ('mcap', 'sqlite3')
 
@@ -167,7 +167,8 @@ def main(args: Sequence[str] | None = None) -> int:
     parser.add_argument('--storage', default='mcap', choices=STORAGES)
     parser.add_argument('--topics', nargs='+', default=None,
                         help='topics to record (default: all of this package)')
-    opts = parser.parse_args(remove_ros_args(argv)[1:])
+    own_argv, ros_argv = split_ros_args(argv)
+    opts = parser.parse_args(own_argv)
     if Path(opts.out).exists():
         print(f'bag_recorder: error: {opts.out} exists already; choose a new bag directory',
               file=sys.stderr)
@@ -177,7 +178,7 @@ def main(args: Sequence[str] | None = None) -> int:
     def on_signal(signum: int, frame: Any) -> None:
         stop['flag'] = True
 
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=ros_argv, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     node = None

@@ -153,6 +153,27 @@ def make_executor(context: rclpy.context.Context | None = None, *, events: bool 
     return SingleThreadedExecutor(context=context)
 
 
+def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
+    """Split ``argv`` (with argv[0]) into (the script's own arguments, rclpy's arguments).
+
+    rclpy's part is ``argv[0]`` plus every ``--ros-args ... [--]`` section. Unlike
+    rclpy's remove_ros_args, a ``FROM:=TO`` option value of the script stays the
+    script's (rclpy would take it for a deprecated global remap rule).
+    """
+    argv = list(argv)
+    own: list[str] = []
+    ros = argv[:1]
+    inside = False
+    for arg in argv[1:]:
+        if arg == '--ros-args':
+            inside = True
+        elif inside and arg == '--':
+            inside = False
+            continue
+        (ros if inside else own).append(arg)
+    return own, ros
+
+
 def spin(executor: rclpy.executors.Executor, context: rclpy.context.Context | None = None
          ) -> None:
     """Spin until the context shuts down (Ctrl-C, SIGTERM).

@@ -1,0 +1,155 @@
+# Copyright 2026 The motion_cueing authors
+# SPDX-License-Identifier: Apache-2.0
+"""Platform, inverse-kinematics and workspace-limits nodes in-process on a private context."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from nodes_harness import Collector, positions, spin_for, spin_until, stamp_ns
+import rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from motion_cueing.actuator_model import ActuatorModel
+from motion_cueing.kinematics import actuator_extensions, quiescent_extension
+from motion_cueing.nodes import common, msgs
+from motion_cueing.params import load_params
+
+T0_NS = 1_000_000_000_000
+
+
+@pytest.fixture
+def context(ros_domain):
+    """Yield a private rclpy context on the test's own domain."""
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=ros_domain)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture
+def geometry():
+    return load_params().platform
+
+
+def _random_poses(n, seed=3):
+    rng = np.random.default_rng(seed)
+    scale = np.array([0.25, 0.25, 0.15, 0.12, 0.12, 0.15])
+    return rng.uniform(-1.0, 1.0, (n, 6)) * scale
+
+
+def _setup(context, node_cls, pub_type, pub_topic, collect, **params):
+    node = node_cls(context=context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in params.items()])
+    driver = Node('test_driver', context=context)
+    pub = driver.create_publisher(pub_type, pub_topic, common.stream_qos())
+    collectors = [Collector(driver, t, topic) for t, topic in collect]
+    executor = common.make_executor(context)
+    executor.add_node(node)
+    executor.add_node(driver)
+    assert spin_until(executor, lambda: pub.get_subscription_count() >= 1 and all(
+        p.get_subscription_count() >= 1 for p in node.publishers
+        if p.topic_name.lstrip('/') in common.TOPIC_TYPES))
+    spin_for(executor, 0.2)
+    return node, driver, pub, collectors, executor
+
+
+def test_ik_node_publishes_solve_pose_and_reports_failures(context, geometry):
+    from motion_cueing.nodes.inverse_kinematics_node import InverseKinematicsNode
+
+    node, driver, pub, (poses, diags), ex = _setup(
+        context, InverseKinematicsNode, JointState, common.ACTUATOR_FEEDBACK_TOPIC,
+        [(PoseStamped, common.PLATFORM_POSE_TOPIC),
+         (DiagnosticArray, common.DIAG_IK_TOPIC)])
+    try:
+        truth = _random_poses(20)
+        ext = actuator_extensions(truth, geometry)  # eq. 2-69, 2-70: independent forward map
+        unreachable = np.full(6, 0.9)  # beyond the 0.762 m stroke
+        sequence = [*ext[:10], unreachable, *ext[10:]]
+        for k, e in enumerate(sequence):
+            pub.publish(msgs.joint_state_msg(T0_NS + k * 10_000_000, msgs.ACTUATOR_NAMES, e))
+        assert spin_until(ex, lambda: len(diags) >= len(sequence) and len(poses) >= 20)
+        spin_for(ex, 0.1)
+        assert len(poses) == 20  # the failed solve is not published as a pose
+        got = np.array([msgs.pose_arrays(m)[1] for m in poses.messages])
+        np.testing.assert_allclose(got, truth, rtol=0, atol=1e-9)  # IK(FK(pose)) == pose
+        stamps = [stamp_ns(m) for m in poses.messages]
+        assert T0_NS + 10 * 10_000_000 not in stamps  # the failed sample's stamp
+        assert stamps[10] == T0_NS + 11 * 10_000_000
+        status = [msgs.diagnostic_values(m, 'inverse_kinematics') for m in diags.messages]
+        assert status[10][0] == 'not converged' and status[10][1]['failures'] == '1'
+        assert status[-1][1]['failures'] == '1' and status[-1][1]['solved'] == '20'
+        assert float(status[0][1]['residual_m']) <= 1e-11
+        assert node.failures == 1
+    finally:
+        node.destroy_node()
+        driver.destroy_node()
+
+
+def test_platform_node_follows_the_actuator_model_and_stroke_fault(context, geometry):
+    from motion_cueing.nodes.platform_sim_node import PlatformSimNode
+
+    node, driver, pub, (fb,), ex = _setup(
+        context, PlatformSimNode, JointState, common.ACTUATOR_COMMAND_TOPIC,
+        [(JointState, common.ACTUATOR_FEEDBACK_TOPIC)], rate_hz=15.0, stroke_fault_m=0.2)
+    try:
+        rng = np.random.default_rng(5)
+        commands = rng.uniform(-0.6, 0.6, (40, 6))
+        stamps = T0_NS + np.round(np.arange(40) / 15.0 * 1e9).astype(np.int64)
+        for t_ns, c in zip(stamps, commands):
+            pub.publish(msgs.joint_state_msg(int(t_ns), msgs.ACTUATOR_NAMES, c))
+        assert spin_until(ex, lambda: len(fb) >= 40)
+        got = positions(fb.messages)
+        assert [stamp_ns(m) for m in fb.messages] == [int(t) for t in stamps]
+        # Independent expectation: the eq. 2-73 model stepped at 1/15 s on the
+        # commands clamped to the faulty half stroke.
+        model = ActuatorModel(geometry, quiescent_extension(geometry))
+        expected = np.array([model.step(np.clip(c, -0.2, 0.2), 1.0 / 15.0) for c in commands])
+        np.testing.assert_array_equal(got, expected)
+        assert np.max(np.abs(got)) <= 0.2
+        assert np.max(np.abs(got)) > 0.15
+        tau_check = quiescent_extension(geometry) + (np.clip(commands[0], -0.2, 0.2)
+                                                     - quiescent_extension(geometry)) * (
+            1.0 - np.exp(-geometry.actuator_bandwidth_radps / 15.0))
+        np.testing.assert_allclose(got[0], tau_check, rtol=0, atol=1e-15)
+    finally:
+        node.destroy_node()
+        driver.destroy_node()
+
+
+def test_workspace_limits_node_publishes_exact_limits(context, geometry):
+    from workspace_limits.exact import dynamic_limits
+
+    from motion_cueing.nodes.workspace_limits_node import WorkspaceLimitsNode
+
+    node, driver, pub, (lim,), ex = _setup(
+        context, WorkspaceLimitsNode, PoseStamped, common.PLATFORM_POSE_TOPIC,
+        [(JointState, common.WORKSPACE_LIMITS_TOPIC)])
+    try:
+        poses = _random_poses(5, seed=8)
+        for k, p in enumerate(poses):
+            pub.publish(msgs.pose_msg(T0_NS + k, p))
+        assert spin_until(ex, lambda: len(lim) >= 5)
+        got = positions(lim.messages)
+        assert list(lim.messages[0].name) == list(msgs.LIMIT_NAMES)
+        assert [stamp_ns(m) for m in lim.messages] == [T0_NS + k for k in range(5)]
+        ref = dynamic_limits(poses, geometry)
+        expected = np.stack([ref.lower, ref.upper], axis=2).reshape(5, 12)
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9)
+        # Property: moving one DOF to its published limit puts an actuator at the stroke.
+        s = geometry.usable_stroke_m
+        for dof in range(6):
+            for side in (0, 1):
+                q = poses[0].copy()
+                q[dof] = got[0, 2 * dof + side]
+                if np.isfinite(q[dof]) and abs(q[dof] - poses[0, dof]) < np.pi - 1e-6:
+                    e = actuator_extensions(q, geometry)
+                    assert abs(np.max(np.abs(e)) - s) < 1e-6
+    finally:
+        node.destroy_node()
+        driver.destroy_node()
