@@ -133,6 +133,13 @@ def test_tracking_lag_and_attenuation():
     assert kinds(s) == [('tracking_error', 'x')]
     pose[:, 0] = cmd[:, 0]
     assert evaluate(*make(t, pose, pose_command=(t, cmd)))['findings'] == []
-    th = Thresholds(tracking_attenuation=0.6)  # a looser threshold accepts the half
+    # Looser thresholds accept the half (its RMS difference is 0.2/sqrt(2) = 35 %).
+    th = Thresholds(tracking_attenuation=0.6, tracking_rms_fraction=0.4)
     pose[:, 0] = 0.5 * cmd[:, 0]
     assert evaluate(*make(t, pose, pose_command=(t, cmd)), th)['findings'] == []
+    # Going further than commanded is not attenuation, but the RMS test sees it.
+    pose[:, 0] = 1.5 * cmd[:, 0]
+    s = evaluate(*make(t, pose, pose_command=(t, cmd)))
+    assert kinds(s) == [('tracking_error', 'x')]
+    np.testing.assert_allclose(s['findings'][0]['peak_ratio'], 1.5)
+    np.testing.assert_allclose(s['findings'][0]['rms_error'], 0.2 / np.sqrt(2), rtol=1e-3)

@@ -169,6 +169,11 @@ def build_parser() -> argparse.ArgumentParser:
     fin.add_argument('--tracking-lag-s', metavar='S', type=_nonneg, default=th.tracking_lag_s,
                      help='tracking_error when the achieved pose lags the command by more, s '
                      '(default %(default)s)')
+    fin.add_argument('--tracking-rms-fraction', metavar='F', type=_fraction,
+                     default=th.tracking_rms_fraction,
+                     help='tracking_error when the RMS difference between achieved and '
+                     'commanded exceeds this fraction of the commanded peak (default '
+                     '%(default)s)')
     run = p.add_argument_group('running')
     run.add_argument('--jobs', type=_positive_int, default=os.cpu_count() or 1, metavar='N',
                      help='worker processes for several bags (default: the number of cores, '
@@ -193,7 +198,8 @@ def _thresholds(args: argparse.Namespace) -> Thresholds:
                       tilt_reached_fraction=args.tilt_reached_fraction,
                       tracking_min_excursion=args.tracking_min_excursion,
                       tracking_attenuation=args.tracking_attenuation,
-                      tracking_lag_s=args.tracking_lag_s)
+                      tracking_lag_s=args.tracking_lag_s,
+                      tracking_rms_fraction=args.tracking_rms_fraction)
 
 
 def _load(kind: str, value: Any, params: MotionCueingParams, args: argparse.Namespace

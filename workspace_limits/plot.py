@@ -69,6 +69,15 @@ def _scale(k: int) -> float:
     return math.degrees(1.0) if k >= 3 else 1.0
 
 
+def _min_span(ax: Any, k: int) -> None:
+    """Keep a DOF that did not move from showing its rounding noise at 1e-15 scale."""
+    span = 1.0 if k >= 3 else 0.02  # deg or m
+    lo, hi = ax.get_ylim()
+    if hi - lo < span:
+        mid = 0.5 * (lo + hi)
+        ax.set_ylim(mid - span / 2, mid + span / 2)
+
+
 def _finish(fig: Any, path: Path) -> Path:
     fig.savefig(path, dpi=100)
     _pyplot().close(fig)
@@ -174,6 +183,7 @@ def command_vs_achieved(recording: Recording, path: Path) -> Path | None:
         s = _scale(k)
         ax.plot(tc, ce[:, k] * s, color='tab:orange', ls='--', lw=1.2, label='commanded')
         ax.plot(te, pe[:, k] * s, color='black', lw=1.0, label='achieved')
+        _min_span(ax, k)
         ax.set_ylabel(DOF_LABELS[k])
         ax.grid(True, alpha=0.3)
         ax.legend(loc='upper right', fontsize=7)

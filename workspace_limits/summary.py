@@ -52,6 +52,9 @@ class Thresholds:
     - ``tracking_attenuation``: finding when the achieved peak is more than this
       fraction below the commanded peak.
     - ``tracking_lag_s``: finding when the achieved pose lags the command by more.
+    - ``tracking_rms_fraction``: finding when the RMS difference between achieved and
+      commanded exceeds this fraction of the commanded peak (a pose that goes
+      elsewhere, not only less far).
     """
 
     near_limit_fraction: float = 0.1
@@ -63,13 +66,15 @@ class Thresholds:
     tracking_min_excursion: float = 0.01
     tracking_attenuation: float = 0.2
     tracking_lag_s: float = 0.3
+    tracking_rms_fraction: float = 0.2
 
     def __post_init__(self) -> None:
         for key, value in asdict(self).items():
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f'threshold {key} must be a finite number >= 0, got {value}')
         for key in ('near_limit_fraction', 'range_restricted_fraction',
-                    'tilt_reached_fraction', 'tracking_attenuation', 'range_cause_min'):
+                    'tilt_reached_fraction', 'tracking_attenuation', 'range_cause_min',
+                    'tracking_rms_fraction'):
             if getattr(self, key) > 1.0:
                 raise ValueError(f'threshold {key} must be <= 1, got {getattr(self, key)}')
 
@@ -341,7 +346,8 @@ def evaluate(recording: Recording, limits: TrajectoryLimits,
                 continue
             j = int(np.nanargmax(np.abs(c)))
             peak_cmd = float(c[j])
-            if abs(peak_cmd) < th.tracking_min_excursion:
+            moved = float(np.nanmax(np.abs(a[valid])))
+            if max(abs(peak_cmd), moved) < th.tracking_min_excursion:
                 continue
             s = math.copysign(1.0, peak_cmd)
             peak_ach = float(np.nanmax(a[valid] * s)) * s
@@ -357,12 +363,15 @@ def evaluate(recording: Recording, limits: TrajectoryLimits,
                                 f'commanded {_fmt(peak_cmd, k)}')
             if lag > th.tracking_lag_s:
                 problems.append(f'achieved lags the command by {lag:.2f} s')
+            scale = max(abs(peak_cmd), th.tracking_min_excursion)
+            if rms > th.tracking_rms_fraction * scale:
+                problems.append(f'RMS difference {_fmt(rms, k)} is {rms / scale:.0%} of the '
+                                'commanded peak')
             if problems:
                 findings.append({
                     'kind': 'tracking_error', 'dof': name, 't_s': float(t[j]),
                     'peak_ratio': ratio, 'lag_s': lag, 'rms_error': rms,
-                    'message': f'{name} does not follow its command: ' + '; '.join(problems)
-                               + f' (RMS error {_fmt(rms, k)})',
+                    'message': f'{name} does not follow its command: ' + '; '.join(problems),
                 })
     for name, entry in tracking.items():
         dofs[name]['tracking'] = entry
