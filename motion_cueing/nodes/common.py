@@ -182,7 +182,12 @@ def spin(executor: rclpy.executors.Executor, context: rclpy.context.Context | No
     context down, so spin in bounded slices and check.
     """
     while rclpy.ok(context=context):
-        executor.spin_once(timeout_sec=0.1)
+        try:
+            executor.spin_once(timeout_sec=0.1)
+        except Exception:  # noqa: BLE001 - a callback racing the shutdown of the context
+            if rclpy.ok(context=context):
+                raise
+            return
 
 
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:

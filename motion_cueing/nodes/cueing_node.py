@@ -204,18 +204,32 @@ class CueingNode(Node):
         self._cmd_pub.publish(msgs.joint_state_msg(t_ns, msgs.ACTUATOR_NAMES, ext_m))
         self._pose_pub.publish(msgs.pose_msg(t_ns, pose))
         if self._diagnostics:
-            base, body = msgs.BASE_FRAME, msgs.BODY_FRAME
-            self._centroid_pub.publish(msgs.vector3_msg(t_ns, out.f_centroid_mps2, body))
-            scaled = msgs.imu_msg(t_ns, out.f_scaled_mps2, out.omega_scaled_radps, body)
-            self._scaled_pub.publish(scaled)
-            self._inertial_pub.publish(msgs.vector3_msg(t_ns, out.a_inertial_mps2, base))
-            self._acc_pub.publish(msgs.vector3_msg(t_ns, out.platform_acceleration_mps2, base))
-            tilt = np.asarray(out.tilt_target_rad, dtype=np.float64)
-            self._tilt_pub.publish(msgs.vector3_msg(t_ns, (tilt[0], tilt[1], 0.0), base))
-            gains = msgs.joint_state_msg(t_ns, self._gain_names, out.gains, body)
-            self._gains_pub.publish(gains)
+            self._publish_diagnostics(out, t_ns)
         self._publish_state(t_ns)
         return True
+
+    def _publish_diagnostics(self, out: Any, t_ns: int) -> None:
+        """Publish the internal signals, building only messages someone subscribes to."""
+        base, body = msgs.BASE_FRAME, msgs.BODY_FRAME
+
+        def wanted(pub: Any) -> bool:
+            return pub.get_subscription_count() > 0
+
+        if wanted(self._centroid_pub):
+            self._centroid_pub.publish(msgs.vector3_msg(t_ns, out.f_centroid_mps2, body))
+        if wanted(self._scaled_pub):
+            self._scaled_pub.publish(msgs.imu_msg(t_ns, out.f_scaled_mps2,
+                                                  out.omega_scaled_radps, body))
+        if wanted(self._inertial_pub):
+            self._inertial_pub.publish(msgs.vector3_msg(t_ns, out.a_inertial_mps2, base))
+        if wanted(self._acc_pub):
+            self._acc_pub.publish(msgs.vector3_msg(t_ns, out.platform_acceleration_mps2, base))
+        if wanted(self._tilt_pub):
+            tilt = out.tilt_target_rad
+            self._tilt_pub.publish(msgs.vector3_msg(t_ns, (tilt[0], tilt[1], 0.0), base))
+        if wanted(self._gains_pub):
+            self._gains_pub.publish(msgs.joint_state_msg(t_ns, self._gain_names, out.gains,
+                                                         body))
 
     def _fault(self, t_ns: int) -> None:
         self.counters['faults'] += 1

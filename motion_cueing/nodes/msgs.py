@@ -11,6 +11,7 @@ names and stamps are decided in one place. Stamps are integer nanoseconds
 
 from __future__ import annotations
 
+import math
 from typing import Mapping, Sequence
 
 from builtin_interfaces.msg import Time
@@ -53,16 +54,15 @@ def ns_to_stamp(t_ns: int) -> Time:
 def imu_msg(t_ns: int, f_body_mps2: ArrayLike, omega_body_radps: ArrayLike,
             frame_id: str = BODY_FRAME) -> Imu:
     """Return an aircraft/imu message: specific force (3,) m/s^2, body rates (3,) rad/s."""
-    f = np.asarray(f_body_mps2, dtype=np.float64).reshape(3)
-    w = np.asarray(omega_body_radps, dtype=np.float64).reshape(3)
+    fx, fy, fz = np.asarray(f_body_mps2, dtype=np.float64).reshape(3).tolist()
+    wx, wy, wz = np.asarray(omega_body_radps, dtype=np.float64).reshape(3).tolist()
     msg = Imu()
     msg.header.stamp = ns_to_stamp(t_ns)
     msg.header.frame_id = frame_id
     msg.orientation_covariance[0] = -1.0  # no orientation (INTERFACES.md)
-    msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = (
-        float(f[0]), float(f[1]), float(f[2]))
-    msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = (
-        float(w[0]), float(w[1]), float(w[2]))
+    a, w = msg.linear_acceleration, msg.angular_velocity
+    a.x, a.y, a.z = fx, fy, fz
+    w.x, w.y, w.z = wx, wy, wz
     return msg
 
 
@@ -77,11 +77,12 @@ def imu_arrays(msg: Imu) -> tuple[int, FloatArray, FloatArray]:
 
 def vector3_msg(t_ns: int, v: ArrayLike, frame_id: str) -> Vector3Stamped:
     """Return a geometry_msgs/Vector3Stamped of a (3,) vector."""
-    v = np.asarray(v, dtype=np.float64).reshape(3)
+    x, y, z = np.asarray(v, dtype=np.float64).reshape(3).tolist()
     msg = Vector3Stamped()
     msg.header.stamp = ns_to_stamp(t_ns)
     msg.header.frame_id = frame_id
-    msg.vector.x, msg.vector.y, msg.vector.z = float(v[0]), float(v[1]), float(v[2])
+    vec = msg.vector
+    vec.x, vec.y, vec.z = x, y, z
     return msg
 
 
@@ -134,9 +135,9 @@ def joint_state_arrays(msg: JointState, names: Sequence[str] = ACTUATOR_NAMES
 def quaternion_xyzw_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float
                                ) -> FloatArray:
     """Return the (x, y, z, w) quaternion of R = Rz(yaw) Ry(pitch) Rx(roll) (eq. 2-17)."""
-    cr, sr = np.cos(0.5 * roll_rad), np.sin(0.5 * roll_rad)
-    cp, sp = np.cos(0.5 * pitch_rad), np.sin(0.5 * pitch_rad)
-    cy, sy = np.cos(0.5 * yaw_rad), np.sin(0.5 * yaw_rad)
+    cr, sr = math.cos(0.5 * roll_rad), math.sin(0.5 * roll_rad)
+    cp, sp = math.cos(0.5 * pitch_rad), math.sin(0.5 * pitch_rad)
+    cy, sy = math.cos(0.5 * yaw_rad), math.sin(0.5 * yaw_rad)
     return np.array([sr * cp * cy - cr * sp * sy,
                      cr * sp * cy + sr * cp * sy,
                      cr * cp * sy - sr * sp * cy,
@@ -159,14 +160,15 @@ def euler_from_quaternion_xyzw(q_xyzw: ArrayLike) -> FloatArray:
 def pose_msg(t_ns: int, pose_base_platform: ArrayLike, frame_id: str = BASE_FRAME
              ) -> PoseStamped:
     """Return a PoseStamped of a pose (6,) [x, y, z, roll, pitch, yaw], m and rad."""
-    pose = np.asarray(pose_base_platform, dtype=np.float64).reshape(6)
-    q = quaternion_xyzw_from_euler(pose[3], pose[4], pose[5])
+    x, y, z, roll, pitch, yaw = np.asarray(pose_base_platform,
+                                           dtype=np.float64).reshape(6).tolist()
+    qx, qy, qz, qw = quaternion_xyzw_from_euler(roll, pitch, yaw).tolist()
     msg = PoseStamped()
     msg.header.stamp = ns_to_stamp(t_ns)
     msg.header.frame_id = frame_id
     p, o = msg.pose.position, msg.pose.orientation
-    p.x, p.y, p.z = float(pose[0]), float(pose[1]), float(pose[2])
-    o.x, o.y, o.z, o.w = (float(v) for v in q)
+    p.x, p.y, p.z = x, y, z
+    o.x, o.y, o.z, o.w = qx, qy, qz, qw
     return msg
 
 

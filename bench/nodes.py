@@ -1,0 +1,224 @@
+# Copyright 2026 The motion_cueing authors
+# SPDX-License-Identifier: Apache-2.0
+"""Benchmark of the cueing node at 1 kHz, fed from another process (issue 4).
+
+A driver in this process publishes aircraft/imu at 1000 Hz (stamp = the clock at
+publication) to ``cueing_node`` running as its own process with ``rate_hz:=1000.0``
+and takes motion/actuator_command back; latency = receive time - input stamp
+(the command carries its input's stamp), so it includes both transports and the
+cueing step. Writes out_dir/nodes.json and out_dir/nodes_latency.png.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+import platform
+import subprocess
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+RATE_HZ = 1000.0
+
+
+def _cpu_s(pid: int) -> float:
+    """Return user + system CPU seconds of process ``pid``."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def step_time_us(n: int = 5000) -> float:
+    """Return the median wall time of one pure CueingPipeline.step, microseconds."""
+    from motion_cueing.cueing import CueingPipeline
+    from motion_cueing.params import params_from_flat
+
+    params = params_from_flat({'rate_hz': RATE_HZ})
+    pipe = CueingPipeline(params)
+    t = np.arange(n) / RATE_HZ
+    f = np.stack([2.0 * np.sin(t), 0.5 * np.cos(t), -params.gravity_mps2 + 0.3 * np.sin(3 * t)],
+                 axis=1)
+    w = np.stack([0.05 * np.sin(t), 0.03 * np.cos(2 * t), 0.02 * np.sin(t)], axis=1)
+    times = np.empty(n)
+    for k in range(n):
+        t0 = time.perf_counter()
+        pipe.step(f[k], w[k], 1.0 / RATE_HZ)
+        times[k] = time.perf_counter() - t0
+    return float(np.median(times) * 1e6)
+
+
+def _drive(domain_id: int, duration_s: float, env: dict[str, str], log_path: Path
+           ) -> dict[str, Any]:
+    import rclpy
+    from rclpy.node import Node
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import Imu, JointState
+
+    from motion_cueing.nodes import msgs
+    from motion_cueing.nodes.common import (ACTUATOR_COMMAND_TOPIC, DIAG_CUEING_STATE_TOPIC,
+                                            IMU_TOPIC, make_executor, stream_qos)
+
+    log = log_path.open('w')
+    proc = subprocess.Popen([sys.executable, '-m', 'motion_cueing.nodes.cueing_node',
+                             '--ros-args', '-p', f'rate_hz:={RATE_HZ}'], env=env,
+                            stdout=log, stderr=subprocess.STDOUT)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    node = Node('bench_driver', context=ctx)
+    clock = node.get_clock()
+    sent: dict[int, None] = {}
+    latency_ns: list[int] = []
+    received: set[int] = set()
+
+    def on_command(msg: JointState) -> None:
+        now = clock.now().nanoseconds
+        t_ns = msgs.stamp_to_ns(msg.header.stamp)
+        received.add(t_ns)
+        latency_ns.append(now - t_ns)
+
+    last_state: dict[str, Any] = {}
+
+    def on_state(msg: DiagnosticArray) -> None:
+        message, values = msgs.diagnostic_values(msg, 'cueing')
+        last_state.clear()
+        last_state.update(values, state=message)
+
+    pub = node.create_publisher(Imu, IMU_TOPIC, stream_qos())
+    node.create_subscription(DiagnosticArray, DIAG_CUEING_STATE_TOPIC, on_state, stream_qos())
+    node.create_subscription(JointState, ACTUATOR_COMMAND_TOPIC, on_command, stream_qos())
+    executor = make_executor(ctx)
+    executor.add_node(node)
+    g = 9.80665
+    state = {'k': 0, 't0': 0.0, 'active': False}
+
+    def on_timer() -> None:
+        if not state['active']:
+            return
+        due = int((time.monotonic() - state['t0']) * RATE_HZ) + 1
+        while state['k'] < due:
+            k = state['k']
+            t = k / RATE_HZ
+            t_ns = clock.now().nanoseconds
+            if t_ns in sent:
+                t_ns += 1
+            pub.publish(msgs.imu_msg(t_ns, (1.5 * np.sin(0.5 * t), 0.3 * np.sin(t),
+                                            -g + 0.2 * np.sin(2 * t)),
+                                     (0.02 * np.sin(t), 0.03 * np.sin(0.7 * t), 0.0)))
+            sent[t_ns] = None
+            state['k'] += 1
+
+    node.create_timer(1.0 / RATE_HZ, on_timer)
+    try:
+        end = time.monotonic() + 60.0
+        while not (pub.get_subscription_count() >= 1 and node.count_publishers(
+                ACTUATOR_COMMAND_TOPIC) >= 1):
+            if time.monotonic() > end or proc.poll() is not None:
+                raise RuntimeError(f'cueing_node did not start, see {log_path}')
+            executor.spin_once(timeout_sec=0.05)
+        _spin(executor, 1.0)
+        cpu0, wall0 = _cpu_s(proc.pid), time.monotonic()
+        state.update(t0=time.monotonic(), active=True)
+        _spin(executor, duration_s)
+        state['active'] = False
+        elapsed = time.monotonic() - state['t0']
+        cpu1, wall1 = _cpu_s(proc.pid), time.monotonic()
+        n_sent = state['k']
+        _spin(executor, 1.0)  # the tail of the answers
+        exited = proc.poll()
+    finally:
+        log.close()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    lat_ms = np.array(latency_ns, dtype=np.float64) * 1e-6
+    return {'n_sent': n_sent, 'elapsed_s': elapsed,
+            'n_received': len(received & set(sent)), 'latency_ms': lat_ms,
+            'cpu_percent': 100.0 * (cpu1 - cpu0) / (wall1 - wall0),
+            'cueing_state': dict(last_state), 'cueing_exited': exited}
+
+
+def _spin(executor: Any, duration_s: float) -> None:
+    end = time.monotonic() + duration_s
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.005)
+
+
+def _plot(lat_ms: np.ndarray, path: Path, p50: float, p99: float) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    hi = max(5.0, float(np.percentile(lat_ms, 99.9)))
+    ax.hist(np.clip(lat_ms, 0, hi), bins=200, range=(0, hi), color='tab:blue')
+    ax.set_yscale('log')
+    ax.axvline(p50, color='k', ls='--', label=f'p50 {p50:.3f} ms')
+    ax.axvline(p99, color='tab:red', ls='--', label=f'p99 {p99:.3f} ms')
+    ax.set_xlabel('latency input stamp -> actuator command received, ms')
+    ax.set_ylabel('messages')
+    ax.set_title(f'cueing_node at {RATE_HZ:.0f} Hz, fed from another process')
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def run(out_dir: Path, *, duration_s: float = 30.0) -> dict[str, Any]:
+    """Run the benchmark; write out_dir/nodes.json and nodes_latency.png; return the dict."""
+    from domain_coordinator import domain_id
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    load_before = round(os.getloadavg()[0], 2)
+    step_us = step_time_us()
+    with domain_id() as did:
+        env['ROS_DOMAIN_ID'] = str(did)
+        res = _drive(did, duration_s, env, out_dir / 'nodes_cueing.log')
+    lat = res['latency_ms']
+    p50 = float(np.percentile(lat, 50)) if lat.size else float('nan')
+    p99 = float(np.percentile(lat, 99)) if lat.size else float('nan')
+    import rclpy
+
+    result = {
+        'input_rate_hz': round(res['n_sent'] / res['elapsed_s'], 2),
+        'duration_s': round(res['elapsed_s'], 3),
+        'messages_sent': res['n_sent'],
+        'messages_lost': res['n_sent'] - res['n_received'],
+        'latency_p50_ms': round(p50, 4),
+        'latency_p99_ms': round(p99, 4),
+        'latency_max_ms': round(float(np.max(lat)), 4) if lat.size else None,
+        'latency_fraction_over_2ms': round(float(np.mean(lat > 2.0)), 5) if lat.size else None,
+        'load_average_1min_before': load_before,
+        'cueing_step_us': round(step_us, 2),
+        'cueing_cpu_percent': round(res['cpu_percent'], 1),
+        'rate_hz_parameter': RATE_HZ,
+        'machine': platform.platform(),
+        'cpu_count': os.cpu_count(),
+        'python': platform.python_version(),
+        'versions': {'numpy': np.__version__,
+                     'rclpy': getattr(rclpy, '__version__', 'jazzy')},
+        'figures': ['nodes_latency.png'],
+        'cueing_state_at_end': res['cueing_state'],
+        'cueing_process_exited_early': res['cueing_exited'] is not None,
+    }
+    if lat.size:
+        _plot(lat, out_dir / 'nodes_latency.png', p50, p99)
+    (out_dir / 'nodes.json').write_text(json.dumps(result, indent=2) + '\n')
+    return result
+
+
+if __name__ == '__main__':
+    print(json.dumps(run(Path(sys.argv[1] if len(sys.argv) > 1 else 'out/bench'),
+                         duration_s=float(sys.argv[2]) if len(sys.argv) > 2 else 30.0),
+                     indent=2))
