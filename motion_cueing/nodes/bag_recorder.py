@@ -146,17 +146,19 @@ class BagRecorderNode(Node):
             self._writer.close()
 
 
-def drain(executor: Any, node: BagRecorderNode, *, quiet_s: float = 0.2,
-          max_s: float = 5.0) -> None:
-    """Spin until no message arrived for ``quiet_s`` (at most ``max_s``)."""
+def drain(executor: Any, node: BagRecorderNode, *, quiet_polls: int = 10,
+          poll_s: float = 0.05, max_s: float = 10.0) -> None:
+    """Spin until ``quiet_polls`` polls in a row took no message (at most ``max_s``).
+
+    Counting polls rather than seconds: a stall of this process must not end the
+    drain while messages are still waiting in the reader.
+    """
     end = time.monotonic() + max_s
-    last_total, last_change = node.total, time.monotonic()
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.02)
-        if node.total != last_total:
-            last_total, last_change = node.total, time.monotonic()
-        elif time.monotonic() - last_change >= quiet_s:
-            return
+    quiet = 0
+    while quiet < quiet_polls and time.monotonic() < end:
+        before = node.total
+        executor.spin_once(timeout_sec=poll_s)
+        quiet = quiet + 1 if node.total == before else 0
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -123,7 +123,13 @@ class CueingNode(Node):
         self.create_subscription(Imu, IMU_TOPIC, self._on_imu, qos)
         self.create_subscription(Vector3Stamped, ANGULAR_ACCELERATION_TOPIC,
                                  self._on_angular_acceleration, qos)
-        self._timer = self.create_timer(self._nominal_dt_s, self._on_timer)
+        # The timer watches for stale input at a fraction of the timeout and steps at
+        # rate_hz only while settling: a 1 kHz timer would cost CPU the whole time.
+        self._watch_period_s = min(self.stale_timeout_s / 5.0, self._state_period_s,
+                                   max(self._nominal_dt_s, 0.01))
+        self._timer_period_s = 0.0
+        self._timer: Any = None
+        self._set_timer(self._watch_period_s)
 
     # ------------------------------------------------------------------ input
 
@@ -135,11 +141,12 @@ class CueingNode(Node):
         self._publish_state(self._last_t_ns or self.get_clock().now().nanoseconds, force=True)
 
     def _check(self, t_ns: int, f: np.ndarray, w: np.ndarray) -> tuple[str, str] | None:
-        if not (np.all(np.isfinite(f)) and np.all(np.isfinite(w))):
+        values = f.tolist() + w.tolist()  # plain floats: a fraction of numpy's cost here
+        if not all(map(math.isfinite, values)):
             return 'rejected_non_finite', 'non-finite value'
-        if np.max(np.abs(f)) > self.max_f_mps2:
+        if max(map(abs, values[:3])) > self.max_f_mps2:
             return 'rejected_implausible', f'|f| > {self.max_f_mps2} m/s^2'
-        if np.max(np.abs(w)) > self.max_rate_radps:
+        if max(map(abs, values[3:])) > self.max_rate_radps:
             return 'rejected_implausible', f'|rate| > {self.max_rate_radps} rad/s'
         if self._last_t_ns is not None and t_ns <= self._last_t_ns:
             return 'rejected_stamp', 'stamp does not move forward'
@@ -238,9 +245,18 @@ class CueingNode(Node):
         self._last_t_ns = None
         self._set_state('fault', t_ns)
 
+    def _set_timer(self, period_s: float) -> None:
+        if period_s != self._timer_period_s:
+            if self._timer is not None:
+                self.destroy_timer(self._timer)
+            self._timer = self.create_timer(period_s, self._on_timer)
+            self._timer_period_s = period_s
+
     def _set_state(self, state: str, t_ns: int) -> None:
         if state != self.state:
             self.state = state
+            self._set_timer(self._nominal_dt_s if state in ('settling', 'fault')
+                            else self._watch_period_s)
             self._publish_state(t_ns, force=True)
 
     def _publish_state(self, t_ns: int, *, force: bool = False) -> None:
