@@ -198,3 +198,34 @@ def test_stale_input_settles_to_neutral_at_rate_and_resumes(rig_factory):
     assert spin_until(rig.executor, lambda: node.state == 'engaged')
     assert spin_until(rig.executor, lambda: stamp_ns(rig.commands.messages[-1]) == t_new)
     assert node.last_dt_s == 1.0 / rate  # resumed like a first message
+
+
+def test_fresh_angular_acceleration_is_used(rig_factory):
+    from geometry_msgs.msg import Vector3Stamped
+
+    from motion_cueing.cueing import CueingPipeline
+    from motion_cueing.nodes.common import ANGULAR_ACCELERATION_TOPIC
+
+    rig = rig_factory(rate_hz=RATE_HZ)
+    acc_pub = rig.node.create_publisher(Vector3Stamped, ANGULAR_ACCELERATION_TOPIC, stream_qos())
+    assert spin_until(rig.executor, lambda: acc_pub.get_subscription_count() >= 1)
+    g = rig.cueing.params.gravity_mps2
+    n = 12
+    t = _stamps(n)
+    w = np.stack([0.05 * np.sin(np.arange(n)), 0.03 * np.cos(np.arange(n)), np.zeros(n)], 1)
+    wdot = np.stack([0.4 * np.cos(np.arange(n)), -0.2 * np.sin(np.arange(n)), np.zeros(n)], 1)
+    f = np.tile([0.5, 0.0, -g], (n, 1))
+    for k in range(n):
+        acc_pub.publish(msgs.vector3_msg(int(t[k]), wdot[k], msgs.BODY_FRAME))
+        assert spin_until(rig.executor, lambda: rig.cueing._omega_dot is not None
+                          and rig.cueing._omega_dot[0] == int(t[k]))
+        rig.send(int(t[k]), f[k], w[k])
+        assert spin_until(rig.executor, lambda: len(rig.commands) >= k + 1)
+    with_acc, derived = CueingPipeline(rig.cueing.params), CueingPipeline(rig.cueing.params)
+    exp = np.array([with_acc.step(f[k], w[k], 1 / RATE_HZ, wdot[k]).extensions_command_m
+                    for k in range(n)])
+    other = np.array([derived.step(f[k], w[k], 1 / RATE_HZ).extensions_command_m
+                      for k in range(n)])
+    got = positions(rig.commands.messages)
+    np.testing.assert_array_equal(got, exp)
+    assert np.max(np.abs(got - other)) > 1e-9  # the angular acceleration made a difference

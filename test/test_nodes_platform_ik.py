@@ -153,3 +153,61 @@ def test_workspace_limits_node_publishes_exact_limits(context, geometry):
     finally:
         node.destroy_node()
         driver.destroy_node()
+
+
+def test_platform_noise_is_seeded_and_of_the_given_size(context, geometry):
+    from motion_cueing.nodes.platform_sim_node import PlatformSimNode
+
+    runs = []
+    for _ in range(2):
+        node, driver, pub, (fb,), ex = _setup(
+            context, PlatformSimNode, JointState, common.ACTUATOR_COMMAND_TOPIC,
+            [(JointState, common.ACTUATOR_FEEDBACK_TOPIC)], rate_hz=15.0, noise_std_m=0.002,
+            noise_seed=42)
+        try:
+            for k in range(200):
+                pub.publish(msgs.joint_state_msg(T0_NS + k * 66_666_667, msgs.ACTUATOR_NAMES,
+                                                 np.zeros(6)))
+            assert spin_until(ex, lambda: len(fb) >= 200)
+            runs.append(positions(fb.messages))
+            clean = ActuatorModel(geometry, quiescent_extension(geometry))
+            exact = np.array([clean.step(np.zeros(6), 1.0 / 15.0) for _ in range(200)])
+        finally:
+            node.destroy_node()
+            driver.destroy_node()
+    np.testing.assert_array_equal(runs[0], runs[1])  # same seed, same noise
+    noise = runs[0] - exact
+    assert 0.0015 < np.std(noise) < 0.0025 and abs(np.mean(noise)) < 0.0005
+
+
+def test_flight_signal_node_generic_signal_and_stamps(context):
+    from motion_cueing.nodes.flight_signal_node import FlightSignalNode
+    from motion_cueing.signals import generic_signal
+    from sensor_msgs.msg import Imu
+
+    node = FlightSignalNode(context=context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in dict(
+            signal='sine', channel='q', amplitude=0.05, start_s=0.1, signal_duration_s=5.0,
+            ramp_s=0.0, frequency_hz=2.0, publish_rate_hz=100.0, run_duration_s=0.5,
+            time_scale=5.0, wait_for_subscribers=1, settle_s=0.1).items()])
+    driver = Node('test_listener', context=context)
+    got = Collector(driver, Imu, common.IMU_TOPIC)
+    ex = common.make_executor(context)
+    ex.add_node(node)
+    ex.add_node(driver)
+    try:
+        assert spin_until(ex, lambda: node.done.done() and len(got) >= 50, 20.0)
+        spin_for(ex, 0.1)
+        assert len(got) == 50
+        t = np.arange(50) / 100.0
+        f, w = generic_signal('sine', 'q', 0.05, start_s=0.1, duration_s=5.0, ramp_s=0.0,
+                              frequency_hz=2.0, gravity_mps2=node.params.gravity_mps2)(t)
+        arr = [msgs.imu_arrays(m) for m in got.messages]
+        assert [a[0] for a in arr] == [node.start_ns + int(round(x * 1e9)) for x in t]
+        np.testing.assert_array_equal(np.array([a[1] for a in arr]), f)
+        np.testing.assert_array_equal(np.array([a[2] for a in arr]), w)
+        assert np.max(np.abs(w[:, 1])) > 0.04
+        assert got.messages[0].orientation_covariance[0] == -1.0
+    finally:
+        node.destroy_node()
+        driver.destroy_node()

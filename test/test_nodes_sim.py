@@ -119,6 +119,23 @@ def test_replayed_bag_reproduces_the_commands(sim_bag, ros_env, ros_domain):
         rclpy.try_shutdown(context=ctx)
 
 
+def test_sim_processes_case_1b_sqlite3(tmp_path, ros_env):
+    out = tmp_path / 'case1b'
+    res = _run([os.path.join(BIN, 'motion_cueing_sim'), '--case', '1B', '--duration-s', '5',
+                '--out', str(out), '--processes', '--storage', 'sqlite3'], ros_env, timeout=150)
+    assert res.returncode == 0, res.stderr
+    assert list(out.glob('*.db3'))
+    bag = read_bag(out)
+    cmd = positions([m for _, m in bag['/motion/actuator_command']])
+    assert len(cmd) == 75 and len(bag['/motion/platform_pose']) == 75
+    assert len(bag['/motion/workspace_limits']) == 75
+    params = load_params()
+    stroke = params.case('1B').command_stroke_m
+    assert np.max(np.abs(cmd)) <= stroke  # case 1B's command clamp reached the node
+    offline = run_case(params, '1B', duration_s=5.0)
+    np.testing.assert_array_equal(cmd, offline.extensions_command)
+
+
 def test_sim_bad_arguments_one_line_exit_2(tmp_path, ros_env):
     sim = os.path.join(BIN, 'motion_cueing_sim')
     cases = [
