@@ -133,6 +133,7 @@ def test_sim_processes_case_1b_sqlite3(tmp_path, ros_env):
     stroke = params.case('1B').command_stroke_m
     assert np.max(np.abs(cmd)) <= stroke  # case 1B's command clamp reached the node
     offline = run_case(params, '1B', duration_s=5.0)
+    assert np.any(offline.clamped)  # the fault clamp is active within these 5 s
     np.testing.assert_array_equal(cmd, offline.extensions_command)
 
 
