@@ -45,6 +45,17 @@ class SimError(ValueError):
     """The simulator cannot run with these arguments or did not complete."""
 
 
+class SimInterrupted(Exception):
+    """SIGINT or SIGTERM arrived: stop, close the bag with what was recorded."""
+
+
+_STOP = {'flag': False}
+
+
+def _on_signal(signum: int, frame: Any) -> None:
+    _STOP['flag'] = True
+
+
 def _parser() -> OneLineArgumentParser:
     p = OneLineArgumentParser(prog='motion_cueing_sim',
                               description='Closed-loop motion cueing simulation into a bag.')
@@ -114,6 +125,7 @@ def run_in_process(opts: Any, case: TestCase, duration_s: float) -> int:
     """Run every node in this process with one executor; return the exit status."""
     import rclpy
     from rclpy.parameter import Parameter
+    from rclpy.signals import SignalHandlerOptions
 
     from motion_cueing.nodes.bag_recorder import BagRecorderNode
     from motion_cueing.nodes.common import make_executor
@@ -127,7 +139,7 @@ def run_in_process(opts: Any, case: TestCase, duration_s: float) -> int:
     if opts.params_file:
         args += ['--ros-args', '--params-file', str(opts.params_file)]
     context = rclpy.Context()
-    rclpy.init(args=args, context=context)
+    rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
     overrides = _node_parameters(case, duration_s, opts.time_scale)
 
     def kw(name: str) -> dict[str, Any]:
@@ -190,6 +202,8 @@ def run_in_process(opts: Any, case: TestCase, duration_s: float) -> int:
 def _spin_until(executor: Any, condition: Any, timeout_s: float, what: str) -> None:
     end = time.monotonic() + timeout_s
     while not condition():
+        if _STOP['flag']:
+            raise SimInterrupted()
         if time.monotonic() > end:
             raise SimError(f'{what} within {timeout_s:.0f} s')
         executor.spin_once(timeout_sec=0.02)
@@ -197,7 +211,7 @@ def _spin_until(executor: Any, condition: Any, timeout_s: float, what: str) -> N
 
 def _spin_for(executor: Any, duration_s: float) -> None:
     end = time.monotonic() + duration_s
-    while time.monotonic() < end:
+    while time.monotonic() < end and not _STOP['flag']:
         executor.spin_once(timeout_sec=0.01)
 
 
@@ -220,6 +234,7 @@ def run_processes(opts: Any, case: TestCase, duration_s: float) -> int:
     """Run each node as its own process; return the exit status."""
     import rclpy
     from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import Imu
 
     from diagnostic_msgs.msg import DiagnosticArray
@@ -235,7 +250,8 @@ def run_processes(opts: Any, case: TestCase, duration_s: float) -> int:
         procs[name] = subprocess.Popen(py + [module] + extra, env=env)
 
     context = rclpy.Context()
-    rclpy.init(args=['motion_cueing_sim'], context=context)
+    rclpy.init(args=['motion_cueing_sim'], context=context,
+               signal_handler_options=SignalHandlerOptions.NO)
     monitor = Node('motion_cueing_sim', context=context)
     seen = {'imu': 0, 'last_imu_ns': -1, 'last_ik_ns': -2}
 
@@ -305,6 +321,8 @@ def run_processes(opts: Any, case: TestCase, duration_s: float) -> int:
 def main(args: Sequence[str] | None = None) -> int:
     """Run the closed-loop simulator (console script ``motion_cueing_sim``)."""
     opts = _parser().parse_args(sys.argv[1:] if args is None else list(args))
+    signal.signal(signal.SIGINT, _on_signal)
+    signal.signal(signal.SIGTERM, _on_signal)
     try:
         _params, case, duration_s = _check(opts)
         if opts.processes:
@@ -313,8 +331,9 @@ def main(args: Sequence[str] | None = None) -> int:
     except (ParamsError, SimError, ValueError) as exc:
         print(f'motion_cueing_sim: error: {exc}', file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print('motion_cueing_sim: interrupted', file=sys.stderr)
+    except SimInterrupted:
+        print(f'motion_cueing_sim: interrupted; the bag {opts.out} holds what was recorded',
+              file=sys.stderr)
         return 130
 
 
