@@ -11,6 +11,7 @@ cueing step. Writes out_dir/nodes.json and out_dir/nodes_latency.png.
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 from pathlib import Path
@@ -120,8 +121,13 @@ def _drive(domain_id: int, duration_s: float, env: dict[str, str], log_path: Pat
             executor.spin_once(timeout_sec=0.05)
         _spin(executor, 1.0)
         cpu0, wall0 = _cpu_s(proc.pid), time.monotonic()
+        gc.collect()
+        gc.disable()  # the measuring side must not add its own collector pauses
         state.update(t0=time.monotonic(), active=True)
-        _spin(executor, duration_s)
+        try:
+            _spin(executor, duration_s)
+        finally:
+            gc.enable()
         state['active'] = False
         elapsed = time.monotonic() - state['t0']
         cpu1, wall1 = _cpu_s(proc.pid), time.monotonic()
@@ -196,6 +202,8 @@ def run(out_dir: Path, *, duration_s: float = 30.0) -> dict[str, Any]:
         'messages_sent': res['n_sent'],
         'messages_lost': res['n_sent'] - res['n_received'],
         'latency_p50_ms': round(p50, 4),
+        'latency_p90_ms': round(float(np.percentile(lat, 90)), 4) if lat.size else None,
+        'latency_p95_ms': round(float(np.percentile(lat, 95)), 4) if lat.size else None,
         'latency_p99_ms': round(p99, 4),
         'latency_max_ms': round(float(np.max(lat)), 4) if lat.size else None,
         'latency_fraction_over_2ms': round(float(np.mean(lat > 2.0)), 5) if lat.size else None,

@@ -11,6 +11,7 @@ from the declared values.
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 from typing import Any, Callable, Sequence
 
@@ -202,6 +203,9 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
         node = factory()
         executor = make_executor()
         executor.add_node(node)
+        # Objects alive after set-up (modules, parameters, messages) never need
+        # collecting: keep them out of the collector's way (shorter GC pauses at 1 kHz).
+        gc.freeze()
         spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
