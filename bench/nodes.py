@@ -77,8 +77,9 @@ def _drive(domain_id: int, duration_s: float, env: dict[str, str], log_path: Pat
     def on_command(msg: JointState) -> None:
         now = clock.now().nanoseconds
         t_ns = msgs.stamp_to_ns(msg.header.stamp)
-        received.add(t_ns)
-        latency_ns.append(now - t_ns)
+        if t_ns in sent:  # not the settling commands after the end (node clock stamps)
+            received.add(t_ns)
+            latency_ns.append(now - t_ns)
 
     last_state: dict[str, Any] = {}
 
@@ -158,11 +159,12 @@ def _spin(executor: Any, duration_s: float) -> None:
 
 
 def _plot(lat_ms: np.ndarray, path: Path, p50: float, p99: float) -> None:
+    """Write the latency histogram and the latency against time (stalls show as ramps)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, (ax, ax_t) = plt.subplots(2, 1, figsize=(8, 6.5))
     hi = max(5.0, float(np.percentile(lat_ms, 99.9)))
     ax.hist(np.clip(lat_ms, 0, hi), bins=200, range=(0, hi), color='tab:blue')
     ax.set_yscale('log')
@@ -172,8 +174,12 @@ def _plot(lat_ms: np.ndarray, path: Path, p50: float, p99: float) -> None:
     ax.set_ylabel('messages')
     ax.set_title(f'cueing_node at {RATE_HZ:.0f} Hz, fed from another process')
     ax.legend()
+    ax_t.plot(np.arange(lat_ms.size) / RATE_HZ, lat_ms, lw=0.6)
+    ax_t.set_yscale('log')
+    ax_t.set_xlabel('message index / 1000 Hz, s')
+    ax_t.set_ylabel('latency, ms')
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
 

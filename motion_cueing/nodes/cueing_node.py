@@ -68,8 +68,9 @@ class CueingNode(Node):
         rate_hz = p.rate_hz
         depth = declare(self, 'qos_depth', DEFAULT_QOS_DEPTH)
         stale = float(declare(self, 'stale_timeout_s', 0.0))
-        # Default: 5 frames, but never below 0.25 s (the VM stalls up to 150 ms).
-        self.stale_timeout_s = stale if stale > 0.0 else max(5.0 / rate_hz, 0.25)
+        # Default: 5 frames, but never below 0.5 s (this VM stalls a process for up to
+        # 150 ms, 220 ms seen in the 1 kHz bench; a stall must not look like lost input).
+        self.stale_timeout_s = stale if stale > 0.0 else max(5.0 / rate_hz, 0.5)
         self.fade_time_s = float(declare(self, 'fade_time_s', 1.0))
         self.neutral_tolerance = float(declare(self, 'neutral_tolerance', 1e-3))
         self.max_f_mps2 = float(declare(self, 'max_specific_force_mps2', 100.0))
