@@ -152,3 +152,18 @@ def test_sim_bad_arguments_one_line_exit_2(tmp_path, ros_env):
         assert res.returncode == 2, args
         assert len(res.stderr.strip().splitlines()) == 1, res.stderr
         assert 'Traceback' not in res.stderr
+
+
+@pytest.mark.parametrize('args', [
+    ['cueing_node', '--ros-args', '-p', 'rate_hz:=60'],             # integer for a double
+    ['cueing_node', '--ros-args', '-p', 'command_stroke_m:=0.05'],  # inside the quiescent point
+    ['platform_sim_node', '--ros-args', '-p', 'noise_std_m:=-1.0'],
+    ['flight_signal_node', '--ros-args', '-p', 'case:=7'],
+    ['inverse_kinematics_node', '--ros-args', '--params-file', '/nonexistent/p.yaml'],
+    ['bag_player', '/nonexistent/bag'],
+])
+def test_node_scripts_bad_configuration_one_line_exit_2(args, ros_env):
+    res = _run([os.path.join(BIN, args[0]), *args[1:]], ros_env, timeout=60)
+    assert res.returncode == 2, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert 'Traceback' not in res.stderr

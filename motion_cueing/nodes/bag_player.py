@@ -21,7 +21,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from motion_cueing.nodes.bag_recorder import message_class
-from motion_cueing.nodes.common import (declare, DEFAULT_QOS_DEPTH, OneLineArgumentParser,
+from motion_cueing.nodes.common import (declare, DEFAULT_QOS_DEPTH, init_ros,
+                                        OneLineArgumentParser,
                                         split_ros_args, stream_qos)
 
 
@@ -135,7 +136,8 @@ def main(args: Sequence[str] | None = None) -> int:
     except PlayerError as exc:
         print(f'bag_player: error: {exc}', file=sys.stderr)
         return 2
-    rclpy.init(args=ros_argv)
+    if not init_ros(ros_argv):
+        return 2
     node = None
     try:
         node = BagPlayerNode(topics, remap=remap)

@@ -24,7 +24,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from motion_cueing.nodes.common import (declare, DEFAULT_QOS_DEPTH, NodeConfigError,
+from motion_cueing.nodes.common import (declare, DEFAULT_QOS_DEPTH, init_ros, NodeConfigError,
                                         OneLineArgumentParser, split_ros_args, stream_qos,
                                         TOPIC_TYPES)
 
@@ -180,7 +180,8 @@ def main(args: Sequence[str] | None = None) -> int:
     def on_signal(signum: int, frame: Any) -> None:
         stop['flag'] = True
 
-    rclpy.init(args=ros_argv, signal_handler_options=SignalHandlerOptions.NO)
+    if not init_ros(ros_argv, signal_handler_options=SignalHandlerOptions.NO):
+        return 2
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     node = None

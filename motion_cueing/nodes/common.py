@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import os
 import sys
 from typing import Any, Callable, Sequence
 
@@ -134,10 +135,16 @@ def declare_motion_cueing_parameters(node: Node, overrides: dict[str, Any] | Non
     return params_from_flat(values, source=f'node {node.get_name()}')
 
 
-def declare(node: Node, name: str, default: Any) -> Any:
-    """Declare one node-specific parameter and return its value (one-line errors)."""
+def declare(node: Node, name: str, default: Any, *, any_type: bool = False) -> Any:
+    """Declare one node-specific parameter and return its value (one-line errors).
+
+    ``any_type``: accept any type on the command line (``-p case:=1`` is an integer).
+    """
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    descriptor = ParameterDescriptor(dynamic_typing=any_type)
     try:
-        return _plain(node.declare_parameter(name, default).value)
+        return _plain(node.declare_parameter(name, default, descriptor).value)
     except Exception as exc:  # noqa: BLE001 - rclpy raises several types here
         raise NodeConfigError(f'parameter {name}: {exc}') from None
 
@@ -175,6 +182,22 @@ def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
     return own, ros
 
 
+def init_ros(args: Sequence[str] | None = None, **kwargs: Any) -> bool:
+    """Call rclpy.init; on failure (e.g. a missing params file) print one line, return False."""
+    argv = list(sys.argv if args is None else args)
+    for flag, value in zip(argv, argv[1:]):
+        if flag == '--params-file' and not os.path.isfile(value):
+            print(f'error: parameters file {value} does not exist', file=sys.stderr)
+            return False
+    try:
+        rclpy.init(args=argv, **kwargs)
+    except Exception as exc:  # noqa: BLE001 - rcl reports bad arguments as RCLError
+        text = str(exc).split(', at /')[0].replace('\n', ' ')
+        print(f'error: cannot start ROS: {text}', file=sys.stderr)
+        return False
+    return True
+
+
 def spin(executor: rclpy.executors.Executor, context: rclpy.context.Context | None = None
          ) -> None:
     """Spin until the context shuts down (Ctrl-C, SIGTERM).
@@ -196,7 +219,8 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
 
     Configuration errors become one line on stderr and status 2.
     """
-    rclpy.init(args=list(args) if args is not None else None)
+    if not init_ros(args):
+        return 2
     node = None
     status = 0
     try:

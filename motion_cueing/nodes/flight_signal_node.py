@@ -29,7 +29,7 @@ from sensor_msgs.msg import Imu
 
 from motion_cueing.nodes import msgs
 from motion_cueing.nodes.common import (declare, declare_motion_cueing_parameters,
-                                        DEFAULT_QOS_DEPTH, IMU_TOPIC, make_executor,
+                                        DEFAULT_QOS_DEPTH, IMU_TOPIC, init_ros, make_executor,
                                         NodeConfigError, stream_qos)
 from motion_cueing.params import ParamsError
 
@@ -46,7 +46,7 @@ class FlightSignalNode(Node):
         self.params = declare_motion_cueing_parameters(self)
         depth = declare(self, 'qos_depth', DEFAULT_QOS_DEPTH)
         kind = str(declare(self, 'signal', 'case'))
-        case_name = str(declare(self, 'case', '1'))
+        case_name = str(declare(self, 'case', '1', any_type=True))
         channel = str(declare(self, 'channel', 'f_x'))
         amplitude = float(declare(self, 'amplitude', 1.0))
         start_s = float(declare(self, 'start_s', 1.0))
@@ -159,7 +159,8 @@ def main(args: Sequence[str] | None = None) -> int:
     """
     import sys
 
-    rclpy.init(args=list(args) if args is not None else None)
+    if not init_ros(args):
+        return 2
     node = None
     status = 0
     try:
