@@ -83,10 +83,14 @@ class CueingNode(Node):
         stroke = float(declare(self, 'command_stroke_m', 0.0))  # 0: usable stroke
         self._diagnostics = bool(declare(self, 'publish_diagnostics', True))
         self._state_period_s = float(declare(self, 'state_period_s', 0.1))
-        for name in ('fade_time_s', 'neutral_tolerance', 'max_f_mps2', 'max_rate_radps',
-                     'max_omega_dot'):
-            if not getattr(self, name) > 0.0:
-                raise NodeConfigError(f'{name} must be > 0')
+        for name, value in (('fade_time_s', self.fade_time_s),
+                            ('neutral_tolerance', self.neutral_tolerance),
+                            ('max_specific_force_mps2', self.max_f_mps2),
+                            ('max_rate_radps', self.max_rate_radps),
+                            ('max_angular_acceleration_radps2', self.max_omega_dot),
+                            ('state_period_s', self._state_period_s)):
+            if not value > 0.0:
+                raise NodeConfigError(f'{name} must be > 0, got {value}')
         if self._dt_factor < 1.0 or stroke < 0.0:
             raise NodeConfigError('need dt_clamp_factor >= 1 and command_stroke_m >= 0')
         self.command_stroke_m = (min(stroke, p.platform.stroke_m) if stroke > 0.0
