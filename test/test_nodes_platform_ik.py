@@ -211,3 +211,38 @@ def test_flight_signal_node_generic_signal_and_stamps(context):
     finally:
         node.destroy_node()
         driver.destroy_node()
+
+
+def test_flight_signal_node_flies_jsbsim_with_angular_acceleration(context):
+    pytest.importorskip('jsbsim')
+    from geometry_msgs.msg import Vector3Stamped
+    from sensor_msgs.msg import Imu
+
+    from motion_cueing.flight_model import record_flight
+    from motion_cueing.nodes.flight_signal_node import FlightSignalNode
+
+    node = FlightSignalNode(context=context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in dict(
+            signal='jsbsim', scenario='b737_cruise_doublets', publish_rate_hz=30.0,
+            run_duration_s=1.0, time_scale=10.0, wait_for_subscribers=1,
+            settle_s=0.5).items()])
+    driver = Node('test_listener', context=context)
+    imu = Collector(driver, Imu, common.IMU_TOPIC)
+    acc = Collector(driver, Vector3Stamped, common.ANGULAR_ACCELERATION_TOPIC)
+    ex = common.make_executor(context)
+    ex.add_node(node)
+    ex.add_node(driver)
+    try:
+        assert spin_until(ex, lambda: node.done.done() and len(imu) >= 30 and len(acc) >= 30,
+                          30.0)
+        flight = record_flight('b737_cruise_doublets', 30.0, 1.0)  # deterministic model
+        got = [msgs.imu_arrays(m) for m in imu.messages]
+        np.testing.assert_array_equal([g[1] for g in got], flight.f_cg_body_mps2)
+        np.testing.assert_array_equal([g[2] for g in got], flight.omega_body_radps)
+        np.testing.assert_array_equal([msgs.vector3_arrays(m)[1] for m in acc.messages],
+                                      flight.omega_dot_body_radps2)
+        assert [stamp_ns(m) for m in acc.messages] == [g[0] for g in got]
+        assert abs(np.mean([g[1][2] for g in got]) + 9.8) < 1.0  # about 1 g in cruise
+    finally:
+        node.destroy_node()
+        driver.destroy_node()

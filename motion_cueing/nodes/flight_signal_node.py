@@ -5,7 +5,10 @@
 ``signal:=case`` plays test case ``case`` (1, 1A, 1B: the surge pulse of eq. 3-17
 at the case rate, for the case duration); ``signal:=pulse|step|sine`` plays a
 generic signal on ``channel`` (f_x, f_y, f_z, p, q, r) through
-:func:`motion_cueing.signals.generic_signal`. Sample k carries the stamp
+:func:`motion_cueing.signals.generic_signal`; ``signal:=jsbsim`` flies ``scenario``
+(:mod:`motion_cueing.flight_model`, the JSBSim 737) and also publishes its body
+angular acceleration on aircraft/angular_acceleration, just before each IMU sample
+with the same stamp (a real flight-dynamics publisher). Sample k carries the stamp
 ``scenario start + k / rate`` (the start being the node's clock when publishing
 begins); ``time_scale`` > 1 publishes faster than real time with the same stamps.
 Publishing starts once ``wait_for_subscribers`` subscriptions have matched (plus
@@ -20,6 +23,7 @@ import math
 import time
 from typing import Any, Sequence
 
+from geometry_msgs.msg import Vector3Stamped
 import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -28,12 +32,13 @@ from rclpy.task import Future
 from sensor_msgs.msg import Imu
 
 from motion_cueing.nodes import msgs
-from motion_cueing.nodes.common import (declare, declare_motion_cueing_parameters,
+from motion_cueing.nodes.common import (ANGULAR_ACCELERATION_TOPIC, declare,
+                                        declare_motion_cueing_parameters,
                                         DEFAULT_QOS_DEPTH, IMU_TOPIC, init_ros, make_executor,
                                         NodeConfigError, stream_qos)
 from motion_cueing.params import ParamsError
 
-SIGNAL_KINDS = ('case', 'pulse', 'step', 'sine')
+SIGNAL_KINDS = ('case', 'pulse', 'step', 'sine', 'jsbsim')
 
 
 class FlightSignalNode(Node):
@@ -59,6 +64,7 @@ class FlightSignalNode(Node):
         self._wait_for = int(declare(self, 'wait_for_subscribers', 0))
         self._settle_s = float(declare(self, 'settle_s', 0.3))
         self._end = str(declare(self, 'end_behavior', 'stop'))
+        scenario = str(declare(self, 'scenario', 'b737_takeoff'))
         autostart = bool(declare(self, 'autostart', True))
         if kind not in SIGNAL_KINDS:
             raise NodeConfigError(f'signal must be one of {SIGNAL_KINDS}, got {kind!r}')
@@ -67,18 +73,31 @@ class FlightSignalNode(Node):
         if self.time_scale <= 0.0 or not math.isfinite(self.time_scale):
             raise NodeConfigError(f'time_scale must be > 0, got {self.time_scale}')
         case = self.params.case(case_name)  # ParamsError for an unknown case
-        self.rate_hz = rate_hz if rate_hz > 0.0 else case.rate_hz
+        default_rate = self.params.rate_hz if kind == 'jsbsim' else case.rate_hz
+        self.rate_hz = rate_hz if rate_hz > 0.0 else default_rate
         duration_s = run_duration_s if run_duration_s > 0.0 else case.duration_s
-        if kind == 'case':
-            signal = signals.case_signal(case, self.params)
-        else:
-            signal = signals.generic_signal(kind, channel, amplitude, start_s=start_s,
-                                            duration_s=signal_duration_s, ramp_s=ramp_s,
-                                            frequency_hz=frequency_hz,
-                                            gravity_mps2=self.params.gravity_mps2)
         n = max(1, int(round(duration_s * self.rate_hz)))
         self.t_s = np.arange(n) / self.rate_hz
-        f, w = signal(self.t_s)
+        self.omega_dot_body_radps2: np.ndarray | None = None
+        if kind == 'jsbsim':
+            from motion_cueing.flight_model import FlightModelError, record_flight
+
+            try:
+                flight = record_flight(scenario, self.rate_hz, n / self.rate_hz)
+            except (FlightModelError, ValueError) as exc:
+                raise NodeConfigError(f'flight model: {exc}') from None
+            f, w = flight.f_cg_body_mps2, flight.omega_body_radps
+            self.omega_dot_body_radps2 = np.asarray(flight.omega_dot_body_radps2,
+                                                    dtype=np.float64).reshape(n, 3)
+        else:
+            if kind == 'case':
+                signal = signals.case_signal(case, self.params)
+            else:
+                signal = signals.generic_signal(kind, channel, amplitude, start_s=start_s,
+                                                duration_s=signal_duration_s, ramp_s=ramp_s,
+                                                frequency_hz=frequency_hz,
+                                                gravity_mps2=self.params.gravity_mps2)
+            f, w = signal(self.t_s)
         self.f_body_mps2 = np.asarray(f, dtype=np.float64).reshape(n, 3)
         self.omega_body_radps = np.asarray(w, dtype=np.float64).reshape(n, 3)
         self.offsets_ns = np.round(self.t_s * 1e9).astype(np.int64)
@@ -89,6 +108,9 @@ class FlightSignalNode(Node):
         self._t0_mono = 0.0
         self._matched_at: float | None = None
         self._pub = self.create_publisher(Imu, IMU_TOPIC, stream_qos(depth))
+        self._acc_pub = (self.create_publisher(Vector3Stamped, ANGULAR_ACCELERATION_TOPIC,
+                                               stream_qos(depth))
+                         if self.omega_dot_body_radps2 is not None else None)
         self._timer = None
         self._wait_timer = self.create_timer(0.02, self._on_wait) if autostart else None
 
@@ -129,8 +151,11 @@ class FlightSignalNode(Node):
         n = self.n_samples
         while self._k < min(due, n):
             k = self._k
-            self._pub.publish(msgs.imu_msg(self.start_ns + int(self.offsets_ns[k]),
-                                           self.f_body_mps2[k], self.omega_body_radps[k]))
+            t_ns = self.start_ns + int(self.offsets_ns[k])
+            if self._acc_pub is not None and self.omega_dot_body_radps2 is not None:
+                self._acc_pub.publish(msgs.vector3_msg(t_ns, self.omega_dot_body_radps2[k],
+                                                       msgs.BODY_FRAME))
+            self._pub.publish(msgs.imu_msg(t_ns, self.f_body_mps2[k], self.omega_body_radps[k]))
             self._k += 1
             self.published += 1
         if self._k < n:
