@@ -51,6 +51,28 @@ def step_time_us(n: int = 5000) -> float:
     return float(np.median(times) * 1e6)
 
 
+_PROBE = """
+import json, sys, time
+last = time.monotonic(); end = last + float(sys.argv[1]); gaps = []
+while time.monotonic() < end:
+    time.sleep(0.001)
+    now = time.monotonic()
+    if now - last > 0.02:
+        gaps.append((now - last) * 1000.0)
+    last = now
+print(json.dumps({'gaps': len(gaps), 'max_ms': max(gaps, default=0.0)}))
+"""
+
+
+def start_stall_probe(duration_s: float) -> subprocess.Popen[str]:
+    """Start a process without ROS that sleeps 1 ms in a loop and counts gaps > 20 ms.
+
+    Run beside the measurement, it tells stalls of the machine from those of the nodes.
+    """
+    return subprocess.Popen([sys.executable, '-c', _PROBE, str(duration_s)],
+                            stdout=subprocess.PIPE, text=True)
+
+
 def _drive(domain_id: int, duration_s: float, env: dict[str, str], log_path: Path
            ) -> dict[str, Any]:
     import rclpy
@@ -94,12 +116,16 @@ def _drive(domain_id: int, duration_s: float, env: dict[str, str], log_path: Pat
     executor = make_executor(ctx)
     executor.add_node(node)
     g = 9.80665
-    state = {'k': 0, 't0': 0.0, 'active': False}
+    state = {'k': 0, 't0': 0.0, 'active': False, 'last_tick': 0.0, 'driver_gaps': 0}
 
     def on_timer() -> None:
         if not state['active']:
             return
-        due = int((time.monotonic() - state['t0']) * RATE_HZ) + 1
+        now = time.monotonic()
+        if now - state['last_tick'] > 0.02:  # this (measuring) process was stalled
+            state['driver_gaps'] += 1
+        state['last_tick'] = now
+        due = int((now - state['t0']) * RATE_HZ) + 1
         while state['k'] < due:
             k = state['k']
             t = k / RATE_HZ
@@ -122,9 +148,10 @@ def _drive(domain_id: int, duration_s: float, env: dict[str, str], log_path: Pat
             executor.spin_once(timeout_sec=0.05)
         _spin(executor, 1.0)
         cpu0, wall0 = _cpu_s(proc.pid), time.monotonic()
+        probe = start_stall_probe(duration_s)
         gc.collect()
         gc.disable()  # the measuring side must not add its own collector pauses
-        state.update(t0=time.monotonic(), active=True)
+        state.update(t0=time.monotonic(), last_tick=time.monotonic(), active=True)
         try:
             _spin(executor, duration_s)
         finally:
@@ -135,6 +162,7 @@ def _drive(domain_id: int, duration_s: float, env: dict[str, str], log_path: Pat
         n_sent = state['k']
         _spin(executor, 1.0)  # the tail of the answers
         exited = proc.poll()
+        probe_result = json.loads(probe.communicate(timeout=30)[0])
     finally:
         log.close()
         node.destroy_node()
@@ -149,7 +177,18 @@ def _drive(domain_id: int, duration_s: float, env: dict[str, str], log_path: Pat
     return {'n_sent': n_sent, 'elapsed_s': elapsed,
             'n_received': len(received & set(sent)), 'latency_ms': lat_ms,
             'cpu_percent': 100.0 * (cpu1 - cpu0) / (wall1 - wall0),
-            'cueing_state': dict(last_state), 'cueing_exited': exited}
+            'cueing_state': dict(last_state), 'cueing_exited': exited,
+            'driver_gaps': state['driver_gaps'], 'probe': probe_result}
+
+
+def stall_episodes(lat_ms: np.ndarray, threshold_ms: float = 20.0) -> tuple[int, int]:
+    """Return (episodes, messages) of runs of consecutive latencies above ``threshold_ms``.
+
+    An episode is a stall (of either process or the VM) and the queue drain after it.
+    """
+    over = np.asarray(lat_ms) > threshold_ms
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], over.astype(np.int8), [0]])))
+    return int(edges.size // 2), int(np.count_nonzero(over))
 
 
 def _spin(executor: Any, duration_s: float) -> None:
@@ -214,6 +253,11 @@ def run(out_dir: Path, *, duration_s: float = 30.0) -> dict[str, Any]:
         'latency_max_ms': round(float(np.max(lat)), 4) if lat.size else None,
         'latency_fraction_over_2ms': round(float(np.mean(lat > 2.0)), 5) if lat.size else None,
         'load_average_1min_before': load_before,
+        'stall_episodes_over_20ms': stall_episodes(lat)[0] if lat.size else None,
+        'driver_stalls_over_20ms': res['driver_gaps'],
+        'bare_process_stalls_over_20ms': res['probe']['gaps'],
+        'bare_process_stall_max_ms': round(res['probe']['max_ms'], 1),
+        'messages_in_stall_episodes': stall_episodes(lat)[1] if lat.size else None,
         'cueing_step_us': round(step_us, 2),
         'cueing_cpu_percent': round(res['cpu_percent'], 1),
         'rate_hz_parameter': RATE_HZ,
