@@ -84,38 +84,57 @@ def test_sim_bag_has_every_topic_consistent_with_offline_and_ik(sim_bag):
 
 
 def test_replayed_bag_reproduces_the_commands(sim_bag, ros_env, ros_domain):
+    from motion_cueing.cueing import CueingPipeline
     from motion_cueing.nodes.cueing_node import CueingNode
+    from motion_cueing.params import params_from_flat
 
     recorded = read_bag(sim_bag)
     want = positions([m for _, m in recorded['/motion/actuator_command']])
     want_t = [stamp_ns(m) for _, m in recorded['/motion/actuator_command']]
+    imu = [msgs.imu_arrays(m) for _, m in recorded['/aircraft/imu']]
+    tuned_scale = [0.3, 0.5, 0.5, 1.0, 1.0, 1.0]
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=ros_domain)
-    cueing = driver = player = None
+    nodes = []
+    player = None
     try:
-        # A new cueing configuration on a remapped input: here the same parameters.
-        cueing = CueingNode(context=ctx, parameter_overrides=[Parameter('rate_hz', value=15.0)],
-                            cli_args=['--ros-args', '-r', 'aircraft/imu:=replay/imu'])
+        remap = ['--ros-args', '-r', 'aircraft/imu:=/replay/imu']
+        # The recorded configuration, and a new one (another surge scale) beside it.
+        nodes.append(CueingNode(context=ctx, cli_args=remap,
+                                parameter_overrides=[Parameter('rate_hz', value=15.0)]))
+        nodes.append(CueingNode(context=ctx, cli_args=remap, namespace='tuned',
+                                parameter_overrides=[Parameter('rate_hz', value=15.0),
+                                                     Parameter('scaling.scale',
+                                                               value=tuned_scale)]))
         driver = Node('test_driver', context=ctx)
-        got = Collector(driver, JointState, common.ACTUATOR_COMMAND_TOPIC)
+        nodes.append(driver)
+        got = Collector(driver, JointState, '/' + common.ACTUATOR_COMMAND_TOPIC)
+        tuned = Collector(driver, JointState, '/tuned/' + common.ACTUATOR_COMMAND_TOPIC)
         ex = common.make_executor(ctx)
-        ex.add_node(cueing)
-        ex.add_node(driver)
+        for node in nodes:
+            ex.add_node(node)
         player = subprocess.Popen(
             [os.path.join(BIN, 'bag_player'), str(sim_bag), '--topics', 'aircraft/imu',
-             '--remap', 'aircraft/imu:=replay/imu', '--rate', '4'], env=ros_env,
+             '--remap', 'aircraft/imu:=/replay/imu', '--rate', '4',
+             '--wait-for-subscribers', '2'], env=ros_env,
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        assert spin_until(ex, lambda: len(got) >= len(want), 60.0)
+        assert spin_until(ex, lambda: len(got) >= len(want) and len(tuned) >= len(want), 60.0)
         assert player.wait(timeout=30) == 0
         assert [stamp_ns(m) for m in got.messages] == want_t  # header stamps kept
         np.testing.assert_array_equal(positions(got.messages), want)
+        # The new configuration gives what the core gives with it on the recorded input.
+        pipeline = CueingPipeline(params_from_flat({'rate_hz': 15.0,
+                                                    'scaling.scale': tuned_scale}))
+        expected = np.array([pipeline.step(f, w, 1.0 / 15.0).extensions_command_m
+                             for _, f, w in imu])
+        np.testing.assert_array_equal(positions(tuned.messages), expected)
+        assert np.max(np.abs(expected - want)) > 1e-4
     finally:
         if player is not None and player.poll() is None:
             player.kill()
             player.wait()
-        for node in (cueing, driver):
-            if node is not None:
-                node.destroy_node()
+        for node in nodes:
+            node.destroy_node()
         rclpy.try_shutdown(context=ctx)
 
 
