@@ -54,3 +54,22 @@ def test_the_cueing_tilts_the_platform_for_the_takeoff_roll():
 def test_unknown_scenario_is_a_clear_error():
     with pytest.raises(FlightModelError, match='unknown flight scenario'):
         JSBSimFlight('c172_loop')
+
+
+def test_the_simulator_flies_the_737_through_the_ros_nodes(tmp_path, ros_env):
+    import subprocess
+
+    from rosbags.highlevel import AnyReader
+
+    bag = tmp_path / 'b737'
+    proc = subprocess.run(['motion_cueing_sim', '--case', 'b737_cruise_doublets', '--out',
+                           str(bag), '--duration-s', '8', '--time-scale', '4'],
+                          env=ros_env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    with AnyReader([bag]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    n = int(8 * load_params().rate_hz)  # the config rate, 30 Hz
+    assert counts['/aircraft/imu'] == n
+    assert counts['/aircraft/angular_acceleration'] == n
+    assert counts['/motion/actuator_command'] == n
+    assert counts['/motion/platform_pose'] == n

@@ -41,6 +41,11 @@ MATCH_TIMEOUT_S = 60.0
 FINISH_TIMEOUT_S = 20.0
 
 
+#: JSBSim 737 flights accepted as --case (motion_cueing.flight_model.SCENARIOS).
+FLIGHT_SCENARIOS = ('b737_takeoff', 'b737_cruise_doublets')
+FLIGHT_DURATION_S = 60.0
+
+
 class SimError(ValueError):
     """The simulator cannot run with these arguments or did not complete."""
 
@@ -59,7 +64,10 @@ def _on_signal(signum: int, frame: Any) -> None:
 def _parser() -> OneLineArgumentParser:
     p = OneLineArgumentParser(prog='motion_cueing_sim',
                               description='Closed-loop motion cueing simulation into a bag.')
-    p.add_argument('--case', required=True, help='test case name (1, 1A, 1B)')
+    p.add_argument('--case', required=True,
+                   help=('test case name from the config (1, 1A, 1B), or a JSBSim 737 '
+                         'flight: ' + ', '.join(FLIGHT_SCENARIOS)
+                         + f' (at the config rate_hz, default {FLIGHT_DURATION_S:g} s)'))
     p.add_argument('--out', required=True, help='rosbag2 directory to create (must not exist)')
     p.add_argument('--duration-s', type=float, default=None,
                    help='run length, s (default: the case duration)')
@@ -72,9 +80,22 @@ def _parser() -> OneLineArgumentParser:
     return p
 
 
+def _flight_case(params: MotionCueingParams, scenario: str) -> TestCase:
+    """Return a pseudo test case for a JSBSim flight (config rate, no stroke fault)."""
+    return TestCase(name=scenario, rate_hz=params.rate_hz, duration_s=FLIGHT_DURATION_S,
+                    pulse_start_s=0.0, pulse_hold_s=0.0, pulse_ramp_s=0.0,
+                    pulse_magnitude_mps2=0.0, command_stroke_m=0.0)
+
+
 def _check(opts: Any) -> tuple[MotionCueingParams, TestCase, float]:
     params = load_params(opts.params_file)
-    case = params.case(opts.case)
+    if opts.case in FLIGHT_SCENARIOS:
+        case = _flight_case(params, opts.case)
+    else:
+        try:
+            case = params.case(opts.case)
+        except ParamsError as exc:
+            raise SimError(f'{exc}; or a flight: {", ".join(FLIGHT_SCENARIOS)}') from None
     duration_s = case.duration_s if opts.duration_s is None else opts.duration_s
     if not duration_s > 0.0 or duration_s == float('inf'):
         raise SimError(f'--duration-s must be > 0, got {opts.duration_s}')
@@ -95,7 +116,10 @@ def _node_parameters(case: TestCase, duration_s: float, time_scale: float
     """Return the per-node parameter overrides of a simulator run."""
     rate = {'rate_hz': float(case.rate_hz)}
     return {
-        'flight_signal_node': {'signal': 'case', 'case': case.name,
+        'flight_signal_node': {**({'signal': 'jsbsim', 'scenario': case.name,
+                                   'publish_rate_hz': float(case.rate_hz)}
+                                  if case.name in FLIGHT_SCENARIOS
+                                  else {'signal': 'case', 'case': case.name}),
                                'run_duration_s': float(duration_s),
                                'time_scale': float(time_scale),
                                'wait_for_subscribers': EXPECTED_SUBSCRIPTIONS[IMU_TOPIC],
