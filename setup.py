@@ -25,7 +25,6 @@ setup(
     maintainer_email='maintainers@motion-cueing.invalid',
     description='Airplane simulator motion cueing and dynamic workspace limits (ROS 2).',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'motion_cueing_offline = motion_cueing.offline_cli:main',
