@@ -47,3 +47,14 @@ def ros_env(ros_domain):
     env['MPLBACKEND'] = 'Agg'
     env['PATH'] = VENV_BIN + os.pathsep + env.get('PATH', '')
     return env
+
+
+@pytest.fixture
+def context(ros_domain):
+    """Yield a private rclpy context on the test's own domain (in-process node tests)."""
+    import rclpy
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=ros_domain)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)

@@ -10,7 +10,6 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nodes_harness import Collector, positions, spin_for, spin_until, stamp_ns
-import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
@@ -24,15 +23,6 @@ from motion_cueing.simulation import run_signal
 
 RATE_HZ = 15.0
 T0_NS = 1_700_000_000_000_000_000
-
-
-@pytest.fixture
-def context(ros_domain):
-    """Yield a private rclpy context on the test's own domain."""
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=ros_domain)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 class Rig:
