@@ -4,6 +4,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -164,11 +166,13 @@ def test_stale_input_settles_to_neutral_at_rate_and_resumes(rig_factory):
     assert np.max(np.abs(x_engaged)) > 0.02  # away from neutral: settling has work to do
     assert spin_until(rig.executor, lambda: node.state == 'settling', 3.0)
     assert node.counters['stale_events'] == 1
-    t_settle = len(rig.commands)
-    spin_for(rig.executor, 1.0)
+    t_settle, t0 = len(rig.commands), time.monotonic()
+    spin_until(rig.executor, lambda: node.state == 'neutral', 1.0)  # at most 1 s
+    elapsed = time.monotonic() - t0
     produced = len(rig.commands) - t_settle
-    # Commands keep coming at the rate (the VM may stall up to 150 ms).
-    assert 0.6 * rate <= produced <= 1.2 * rate or node.state == 'neutral'
+    # Commands keep coming at the rate while settling (the VM may stall up to 150 ms).
+    assert elapsed > 0.2 and produced >= 1
+    assert 0.6 * rate * elapsed <= produced <= 1.2 * rate * elapsed + 2
     assert spin_until(rig.executor, lambda: node.state == 'neutral', 30.0)
     spin_for(rig.executor, 0.2)  # the collectors receive the last messages
     settled = positions(rig.commands.messages[n:])
@@ -219,3 +223,29 @@ def test_fresh_angular_acceleration_is_used(rig_factory):
     got = positions(rig.commands.messages)
     np.testing.assert_array_equal(got, exp)
     assert np.max(np.abs(got - other)) > 1e-9  # the angular acceleration made a difference
+
+
+def test_negative_stamp_is_rejected_even_as_the_first_message(rig_factory):
+    rig = rig_factory(rate_hz=RATE_HZ)
+    g = rig.cueing.params.gravity_mps2
+    bad = msgs.imu_msg(T0_NS, (0.0, 0.0, -g), (0.0, 0.0, 0.0))
+    bad.header.stamp.sec = -5  # no forward check applies to a first message
+    rig.pub.publish(bad)
+    spin_for(rig.executor, 0.3)
+    assert len(rig.commands) == 0
+    assert rig.cueing.counters['rejected_stamp'] == 1
+    rig.send(T0_NS, (1.0, 0.0, -g), (0.0, 0.0, 0.0))
+    assert spin_until(rig.executor, lambda: len(rig.commands) == 1)
+    assert stamp_ns(rig.commands.messages[0]) == T0_NS
+
+
+def test_step_from_stamps_follows_a_fast_input_and_caps_gaps():
+    from motion_cueing.nodes.common import nominal_step_s
+
+    t240 = round(1e9 / 240.0)
+    # an input four and eight times faster than rate_hz integrates with its own step
+    assert nominal_step_s(t240, 0, 30.0) == pytest.approx(1.0 / 240.0, abs=1e-9)
+    assert nominal_step_s(t240 // 2, 0, 15.0) == pytest.approx(1.0 / 480.0, abs=1e-9)
+    assert nominal_step_s(round(1e9 / 15.0), 0, 15.0) == 1.0 / 15.0  # snapped: bit for bit
+    assert nominal_step_s(2_000_000_000, 0, 15.0) == pytest.approx(4.0 / 15.0)  # gap capped
+    assert nominal_step_s(5, None, 30.0) == 1.0 / 30.0  # first message

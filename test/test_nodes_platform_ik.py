@@ -236,3 +236,50 @@ def test_flight_signal_node_flies_jsbsim_with_angular_acceleration(context):
     finally:
         node.destroy_node()
         driver.destroy_node()
+
+
+def _negative_stamp(msg):
+    msg.header.stamp.sec = -5
+    return msg
+
+
+@pytest.mark.parametrize('which', ['platform', 'ik', 'limits'])
+def test_negative_stamp_and_bad_pose_are_dropped_and_the_node_keeps_running(
+        context, geometry, which):
+    from motion_cueing.nodes.inverse_kinematics_node import InverseKinematicsNode
+    from motion_cueing.nodes.platform_sim_node import PlatformSimNode
+    from motion_cueing.nodes.workspace_limits_node import WorkspaceLimitsNode
+
+    q_ext = quiescent_extension(geometry)
+    setups = {
+        'platform': (PlatformSimNode, JointState, common.ACTUATOR_COMMAND_TOPIC,
+                     [(JointState, common.ACTUATOR_FEEDBACK_TOPIC)],
+                     lambda t: msgs.joint_state_msg(t, msgs.ACTUATOR_NAMES, q_ext)),
+        'ik': (InverseKinematicsNode, JointState, common.ACTUATOR_FEEDBACK_TOPIC,
+               [(PoseStamped, common.PLATFORM_POSE_TOPIC),
+                (DiagnosticArray, common.DIAG_IK_TOPIC)],
+               lambda t: msgs.joint_state_msg(t, msgs.ACTUATOR_NAMES, q_ext)),
+        'limits': (WorkspaceLimitsNode, PoseStamped, common.PLATFORM_POSE_TOPIC,
+                   [(JointState, common.WORKSPACE_LIMITS_TOPIC)],
+                   lambda t: msgs.pose_msg(t, np.zeros(6))),
+    }
+    node_cls, in_type, in_topic, outs, make = setups[which]
+    node, driver, pub, cols, ex = _setup(context, node_cls, in_type, in_topic, outs)
+    col = cols[0]
+    try:
+        pub.publish(_negative_stamp(make(T0_NS)))
+        if which == 'limits':
+            pub.publish(msgs.pose_msg(T0_NS + 1, [3.0, 0, 0, 0, 0, 0]))  # outside the stroke
+            bad = msgs.pose_msg(T0_NS + 2, np.zeros(6))
+            bad.pose.position.x = float('nan')
+            pub.publish(bad)
+        spin_for(ex, 0.5)
+        assert len(col) == 0  # nothing published for the bad inputs
+        pub.publish(make(T0_NS + 10))  # a good message is still answered
+        assert spin_until(ex, lambda: len(col) >= 1)
+        assert stamp_ns(col.messages[-1]) == T0_NS + 10
+        if which == 'limits':
+            assert np.all(np.isfinite(positions(col.messages)))
+    finally:
+        node.destroy_node()
+        driver.destroy_node()

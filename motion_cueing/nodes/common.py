@@ -76,6 +76,10 @@ class OneLineArgumentParser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
+#: Shortest integration step, s (stamps are checked to move forward before this).
+MIN_STEP_S = 1e-6
+
+
 def nominal_step_s(t_ns: int, last_t_ns: int | None, rate_hz: float, *,
                    snap_tolerance_s: float = 1e-6, clamp_factor: float = 4.0) -> float:
     """Return the integration step for an input stamped ``t_ns`` after ``last_t_ns``.
@@ -84,8 +88,9 @@ def nominal_step_s(t_ns: int, last_t_ns: int | None, rate_hz: float, *,
     stamps cannot represent 1/rate_hz exactly (1/15 s), so a stamp difference within
     ``snap_tolerance_s`` of 1/rate_hz is taken as exactly 1/rate_hz: a nominal-rate
     input then gives the offline simulation's numbers bit for bit. Other steps are
-    clamped to [1/(clamp_factor rate_hz), clamp_factor/rate_hz] (a stall or a gap
-    must not make one huge integration step).
+    taken as measured (an input faster than rate_hz integrates with its own shorter
+    step), but at most clamp_factor/rate_hz: a stall or a gap must not make one huge
+    integration step.
     """
     nominal = 1.0 / rate_hz
     if last_t_ns is None:
@@ -93,7 +98,7 @@ def nominal_step_s(t_ns: int, last_t_ns: int | None, rate_hz: float, *,
     dt = (t_ns - last_t_ns) * 1e-9
     if abs(dt - nominal) <= snap_tolerance_s:
         return nominal
-    return min(max(dt, nominal / clamp_factor), nominal * clamp_factor)
+    return min(max(dt, MIN_STEP_S), nominal * clamp_factor)
 
 
 def stream_qos(depth: int = DEFAULT_QOS_DEPTH) -> QoSProfile:

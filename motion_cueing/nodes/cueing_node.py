@@ -158,7 +158,11 @@ class CueingNode(Node):
         return None
 
     def _on_angular_acceleration(self, msg: Vector3Stamped) -> None:
-        t_ns, omega_dot = msgs.vector3_arrays(msg)
+        try:
+            t_ns, omega_dot = msgs.vector3_arrays(msg)
+        except msgs.MessageError:
+            self.counters['rejected_angular_acceleration'] += 1
+            return
         if not np.all(np.isfinite(omega_dot)) or np.max(np.abs(omega_dot)) > self.max_omega_dot:
             self.counters['rejected_angular_acceleration'] += 1
             return
@@ -171,7 +175,11 @@ class CueingNode(Node):
         return self._omega_dot[1] if 0 <= age_ns <= self._omega_dot_max_age_ns else None
 
     def _on_imu(self, msg: Imu) -> None:
-        t_ns, f, w = msgs.imu_arrays(msg)
+        try:
+            t_ns, f, w = msgs.imu_arrays(msg)
+        except msgs.MessageError as exc:
+            self._reject('rejected_stamp', str(exc))
+            return
         bad = self._check(t_ns, f, w)
         if bad is not None:
             self._reject(*bad)

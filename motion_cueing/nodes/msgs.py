@@ -37,8 +37,15 @@ class MessageError(ValueError):
 # --------------------------------------------------------------------------- stamps
 
 def stamp_to_ns(stamp: Time) -> int:
-    """Return a builtin_interfaces/Time as integer nanoseconds."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+    """Return a builtin_interfaces/Time as integer nanoseconds (>= 0).
+
+    Raises :class:`MessageError` for a negative stamp: every output echoes its
+    input's stamp, and a negative one cannot be written back.
+    """
+    t_ns = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+    if t_ns < 0:
+        raise MessageError(f'negative stamp {t_ns} ns')
+    return t_ns
 
 
 def ns_to_stamp(t_ns: int) -> Time:

@@ -36,6 +36,7 @@ class WorkspaceLimitsNode(Node):
         stroke = float(declare(self, 'stroke_m', 0.0))  # 0 = platform.usable_stroke_m
         self._stroke_m = stroke if stroke > 0.0 else self.params.platform.usable_stroke_m
         self.published = 0
+        self.skipped = 0  # poses without limits (outside the stroke)
         # The first call compiles the numba kernel: do it now, not on the first pose.
         dynamic_limits(np.zeros((1, 6)), self.params.platform, stroke_m=self._stroke_m)
         self._pub = self.create_publisher(JointState, WORKSPACE_LIMITS_TOPIC, stream_qos(depth))
@@ -52,6 +53,14 @@ class WorkspaceLimitsNode(Node):
         lower = np.asarray(res.lower, dtype=np.float64).reshape(6)
         upper = np.asarray(res.upper, dtype=np.float64).reshape(6)
         values = np.stack([lower, upper], axis=1).reshape(12)  # x_lower, x_upper, ...
+        if not np.all(np.isfinite(values)):
+            # A pose outside the stroke (or not finite) has no limits: publish nothing
+            # rather than NaN (nodes never publish non-finite values).
+            self.skipped += 1
+            self.get_logger().warning('pose outside the stroke or not finite: no limits '
+                                      f'published ({self.skipped} so far)',
+                                      throttle_duration_sec=1.0)
+            return
         self._pub.publish(msgs.joint_state_msg(t_ns, msgs.LIMIT_NAMES, values))
         self.published += 1
 
