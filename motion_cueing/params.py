@@ -332,7 +332,11 @@ def read_ros_parameters_yaml(path: str | Path) -> dict[str, Any]:
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ParamsError(f'{path} is not valid YAML: {exc}') from None
+        # One line: PyYAML's own message spans several.
+        mark = getattr(exc, 'problem_mark', None)
+        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
+        problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
+        raise ParamsError(f'{path} is not valid YAML: {problem}{where}') from None
     if not isinstance(doc, dict):
         raise ParamsError(f'{path}: expected a ROS 2 parameters file (/**: ros__parameters:)')
     flat: dict[str, Any] = {}

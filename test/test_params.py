@@ -47,3 +47,12 @@ def test_yaml_file_round_trip(tmp_path):
     bad.write_text('just: text\n')
     with pytest.raises(ParamsError, match='ros__parameters'):
         load_params(bad)
+
+
+def test_invalid_yaml_is_one_line(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('/**:\n  ros__parameters:\n    rate_hz: [\n')
+    with pytest.raises(ParamsError) as info:
+        load_params(bad)
+    assert '\n' not in str(info.value) and 'not valid YAML' in str(info.value)
+    assert 'line' in str(info.value)

@@ -199,3 +199,14 @@ def test_envelope_keeps_every_peak():
     np.testing.assert_array_equal(np.nanmax(ye, axis=0), np.nanmax(y, axis=0))
     np.testing.assert_array_equal(np.nanmin(ye, axis=0), np.nanmin(y, axis=0))
     assert np.all(np.diff(te) >= 0.0)
+
+
+def test_unwritable_out_is_one_line_even_with_progress_on(tmp_path, capsys):
+    bag = small_pose_bag(tmp_path / 'bag')
+    blocker = tmp_path / 'file.csv'
+    blocker.write_text('x')
+    # progress is on (no --quiet): the error must still be the only stderr line
+    run_error(capsys, [str(bag), '--out', str(blocker / 'sub')], 'sub')
+    csv = tmp_path / 'poses.csv'
+    csv.write_text('time_s,x,y,z,roll,pitch,yaw\n0,0,0,0,0,0,0\n')
+    run_error(capsys, ['--poses-csv', str(csv), '--out', str(blocker / 'sub')], 'sub')

@@ -222,9 +222,9 @@ def _run_one(kind: str, value: Any, out_dir: Path, params: MotionCueingParams,
     label = Path(value).name if kind != 'pose' else 'pose'
 
     def say(msg: str) -> None:
-        if verbose:
-            sys.stderr.write(f'{PROG}: {label}: {msg}\n')
-            sys.stderr.flush()
+        if verbose:  # progress on stdout: stderr carries only the one error line
+            sys.stdout.write(f'{PROG}: {label}: {msg}\n')
+            sys.stdout.flush()
 
     start = time.perf_counter()
     recording = _load(kind, value, params, args)
@@ -303,6 +303,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     kind = inputs[0]
     if args.out.exists() and not args.out.is_dir():
         return _fail(f'--out {args.out} exists and is not a directory')
+    try:  # before any work: a bad --out is the one error line, not a late second one
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return _fail(f'--out {args.out}: {exc.strerror or exc}')
     try:
         params = load_params(args.config)
         settings = make_settings(params, method=args.method, stroke_m=args.stroke_m,
@@ -316,7 +320,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                      'extensions_csv': args.extensions_csv}[kind]
             _run_one(kind, value, args.out, params, options, args, verbose)
             if verbose:
-                sys.stderr.write(f'{PROG}: report in {args.out}/\n')
+                sys.stdout.write(f'{PROG}: report in {args.out}/\n')
             return 0
         return _run_many(args, params, options, verbose)
     except (ReportInputError, ParamsError, LimitsError, FilterError) as exc:
@@ -346,16 +350,16 @@ def _run_many(args: argparse.Namespace, params: MotionCueingParams, options: Rep
             results[name] = (summary, error)
             if verbose:
                 state = 'done' if error is None else f'FAILED: {error}'
-                sys.stderr.write(f'{PROG}: [{done}/{len(jobs)} {done / len(jobs):4.0%}] '
+                sys.stdout.write(f'{PROG}: [{done}/{len(jobs)} {done / len(jobs):4.0%}] '
                                  f'{name} {state} ({time.perf_counter() - start:.1f} s)\n')
-                sys.stderr.flush()
+                sys.stdout.flush()
     rows = [summary_row(d.name, d, *results[d.name]) for d in dirs]
     write_summary_csv(args.out / 'summary.csv', rows)
     failed = [(d.name, results[d.name][1]) for d in dirs if results[d.name][1] is not None]
     for name, error in failed:
         sys.stderr.write(f'{PROG}: error: {error}\n')
     if verbose:
-        sys.stderr.write(f'{PROG}: {len(jobs) - len(failed)} of {len(jobs)} reports in '
+        sys.stdout.write(f'{PROG}: {len(jobs) - len(failed)} of {len(jobs)} reports in '
                          f'{args.out}/, side by side in {args.out / "summary.csv"}\n')
     return EXIT_ERROR if failed else 0
 
