@@ -167,13 +167,16 @@ def test_actuator_model_matches_analytic_step_response(params):
     model = ActuatorModel(geometry, np.zeros(6))
     cmd = np.array([0.1, -0.2, 0.3, 0.0, 0.05, -0.6])
     rng = np.random.default_rng(1)
+    # the command issued at t = 0 acts from then on: the measurement at t = 0 is still 0
+    np.testing.assert_array_equal(model.step(cmd, 0.05), np.zeros(6))
     t = 0.0
     for dt in rng.uniform(0.001, 0.2, size=60):
         ext = model.step(cmd, dt)
         t += dt
         np.testing.assert_allclose(ext, cmd * (1.0 - np.exp(-wn * t)), rtol=0, atol=1e-14)
-    # time constant: 63.2 % after 1 / 15.71 s from a fresh start
+    # time constant: 63.2 % 1 / 15.71 s after the command, from rest
     m2 = ActuatorModel(geometry, np.zeros(6))
+    m2.step(np.ones(6), 0.1)  # issued now
     assert m2.step(np.ones(6), 1.0 / wn)[0] == pytest.approx(1.0 - np.exp(-1.0))
 
 

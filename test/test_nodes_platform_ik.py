@@ -103,10 +103,13 @@ def test_platform_node_follows_the_actuator_model_and_stroke_fault(context, geom
         np.testing.assert_array_equal(got, expected)
         assert np.max(np.abs(got)) <= 0.2
         assert np.max(np.abs(got)) > 0.15
+        # Causal: the feedback at a command's stamp is measured before that command
+        # acts; one step later it shows the first-order response to it.
+        np.testing.assert_array_equal(got[0], quiescent_extension(geometry))
         tau_check = quiescent_extension(geometry) + (np.clip(commands[0], -0.2, 0.2)
                                                      - quiescent_extension(geometry)) * (
             1.0 - np.exp(-geometry.actuator_bandwidth_radps / 15.0))
-        np.testing.assert_allclose(got[0], tau_check, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(got[1], tau_check, rtol=0, atol=1e-15)
     finally:
         node.destroy_node()
         driver.destroy_node()
