@@ -277,6 +277,9 @@ def run(out_dir: Path, *, duration_s: float = 30.0) -> dict[str, Any]:
 
 
 if __name__ == '__main__':
+    if len(sys.argv) > 1 and sys.argv[1].startswith('-'):
+        print('usage: python -m bench.nodes [OUT_DIR [DURATION_S]]  (default out/bench 30)')
+        sys.exit(0 if sys.argv[1] in ('-h', '--help') else 2)
     print(json.dumps(run(Path(sys.argv[1] if len(sys.argv) > 1 else 'out/bench'),
                          duration_s=float(sys.argv[2]) if len(sys.argv) > 2 else 30.0),
                      indent=2))

@@ -135,8 +135,8 @@
       # Case 1B (SEED_NOTES item 11): the actuator extension transformation clamps
       # the commands to this half stroke, m, instead of the usable stroke, while the
       # limits routine keeps the nominal one. 0.0 = no fault (usable stroke).
-      # 0.15 m: the rear actuators saturate and the pitch holds at about 0.115 rad
-      # against a 0.152 rad tilt target (76 %, 2 deg short), while the quiescent
-      # extension (-0.115 m) stays inside. 0.2 m would give 93 % (hard to see), 0.25 m
-      # 98.5 %. Cases 1 and 1A (usable stroke 0.6858 m) reach the target.
+      # 0.15 m: the rear actuators saturate and the pitch peaks at 0.118 rad against a
+      # 0.152 rad tilt target (78 %, 2 deg short), while the quiescent extension
+      # (-0.115 m) stays inside. 0.12 m would give 62 %, 0.2 m 97 % (hard to see).
+      # Cases 1 and 1A (usable stroke 0.6858 m) reach the target.
       command_stroke_m: [0.0, 0.0, 0.15]
