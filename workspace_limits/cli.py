@@ -180,7 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
                      '%(default)s here)')
     run.add_argument('--no-figures', action='store_true',
                      help='write limits.csv, summary.json and report.md only')
-    run.add_argument('--quiet', action='store_true', 
+    run.add_argument('--quiet', action='store_true',
                      help='no progress output (progress goes to stdout, errors to stderr)')
     return p
 
