@@ -219,10 +219,13 @@ def spin(executor: rclpy.executors.Executor, context: rclpy.context.Context | No
             return
 
 
-def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
+def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
+             spin_node: Callable[[rclpy.executors.Executor, Node], None] | None = None
+             ) -> int:
     """Run one node as a console script (Jazzy pattern); return the exit status.
 
-    Configuration errors become one line on stderr and status 2.
+    Configuration errors become one line on stderr and status 2. ``spin_node``
+    replaces the default "spin until shutdown" (a node that ends by itself).
     """
     if not init_ros(args):
         return 2
@@ -235,7 +238,10 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
         # Objects alive after set-up (modules, parameters, messages) never need
         # collecting: keep them out of the collector's way (shorter GC pauses at 1 kHz).
         gc.freeze()
-        spin(executor)
+        if spin_node is None:
+            spin(executor)
+        else:
+            spin_node(executor, node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParamsError, NodeConfigError, ValueError) as exc:

@@ -26,7 +26,6 @@ from typing import Any, Sequence
 from geometry_msgs.msg import Vector3Stamped
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import Imu
@@ -34,9 +33,8 @@ from sensor_msgs.msg import Imu
 from motion_cueing.nodes import msgs
 from motion_cueing.nodes.common import (ANGULAR_ACCELERATION_TOPIC, declare,
                                         declare_motion_cueing_parameters,
-                                        DEFAULT_QOS_DEPTH, IMU_TOPIC, init_ros, make_executor,
-                                        NodeConfigError, stream_qos)
-from motion_cueing.params import ParamsError
+                                        DEFAULT_QOS_DEPTH, IMU_TOPIC, NodeConfigError,
+                                        run_node, spin, stream_qos)
 
 SIGNAL_KINDS = ('case', 'pulse', 'step', 'sine', 'jsbsim')
 
@@ -177,39 +175,24 @@ class FlightSignalNode(Node):
             self.done.set_result(True)
 
 
+def _spin_scenario(executor: Any, node: FlightSignalNode) -> None:
+    """Spin until the scenario is over (``end_behavior:=stop``) or until shutdown."""
+    if node._end != 'stop':
+        spin(executor)
+        return
+    # spin_once in a loop: EventsExecutor.spin_until_future_complete never returned
+    # here (rclpy 7.1.6).
+    while not node.done.done() and rclpy.ok():
+        executor.spin_once(timeout_sec=0.1)
+    time.sleep(0.2)  # let reliable transport deliver the tail
+
+
 def main(args: Sequence[str] | None = None) -> int:
     """Run the flight-signal publisher (console script ``flight_signal_node``).
 
     With ``end_behavior:=stop`` the script exits after the scenario.
     """
-    import sys
-
-    if not init_ros(args):
-        return 2
-    node = None
-    status = 0
-    try:
-        node = FlightSignalNode()
-        executor = make_executor()
-        executor.add_node(node)
-        if node._end == 'stop':
-            # spin_once in a loop: EventsExecutor.spin_until_future_complete never returned
-            # here (rclpy 7.1.6).
-            while not node.done.done() and rclpy.ok():
-                executor.spin_once(timeout_sec=0.1)
-            time.sleep(0.2)  # let reliable transport deliver the tail
-        else:
-            executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ParamsError, NodeConfigError, ValueError) as exc:
-        print(f'{type(exc).__name__}: {exc}', file=sys.stderr)
-        status = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+    return run_node(FlightSignalNode, args, spin_node=_spin_scenario)
 
 
 if __name__ == '__main__':
