@@ -270,3 +270,45 @@ def test_findings_start_at_the_first_sample_above_the_threshold_for_both_pilots(
     assert kinds == ['spurious_cue']
     (sp,) = [f for f in perception_findings(_cmp(t, np.zeros_like(a), -a))]
     assert sp['t_s'] == pytest.approx(t[first])
+
+
+def _split_rotation(tilt_samples):
+    """q felt for 0.3 s (dt 0.05, six samples), the first ``tilt_samples`` from the tilt.
+
+    The airplane pilot feels nothing; the felt run is 0.3 s, longer than min_duration_s
+    (0.2 s), while either part alone may be shorter. Seen in the 737 V1 cut's p at 29.1 s:
+    0.17 s explained by the tilt coordination, then 0.10 s of wash-back, no finding at all.
+    """
+    dt = 0.05
+    t = np.arange(0.0, 5.0, dt)
+    a = np.zeros((t.size, 6))
+    s = np.zeros_like(a)
+    s[40:46, 4] = 0.1
+    tilt = np.zeros((t.size, 3))
+    tilt[40:40 + tilt_samples, 1] = 0.1
+    return PerceptionComparison(time_s=t, airplane=a + REST, simulator=s + REST, rest=REST,
+                                threshold=TH, simulator_tilt=tilt)
+
+
+@pytest.mark.parametrize('tilt_samples, kind', [(3, 'tilt_perceived'), (2, 'tilt_perceived'),
+                                                (1, 'spurious_cue'), (5, 'tilt_perceived')])
+def test_a_felt_run_split_between_tilt_and_wash_back_is_one_finding(tilt_samples, kind):
+    # The kind is decided by the run's first min_duration_s (four samples here): the
+    # tilt coordination explaining at least half of them makes it tilt_perceived.
+    cmp = _split_rotation(tilt_samples)
+    found = perception_findings(cmp)
+    assert [(f['kind'], f['dof'], f['t_s'], f['duration_s']) for f in found] == [
+        (kind, 'q', pytest.approx(2.0), pytest.approx(0.3))]
+
+
+def test_a_lag_just_over_the_bound_does_not_read_as_equal_to_it():
+    dt = 0.01
+    t = np.arange(0.0, 30.0, dt)
+    a = np.zeros((t.size, 6))
+    a[:, 0] = np.exp(-((t - 10.0) / 1.0) ** 2)
+    s = np.zeros_like(a)
+    s[:, 0] = np.exp(-((t - 10.0 - 0.303) / 1.0) ** 2)
+    (f,) = cue_lags(_cmp(t, a, s))
+    assert f['lag_s'] == pytest.approx(0.303, abs=0.002)
+    assert 'by 0.30 s (bound 0.30 s' not in f['message']
+    assert f'by {f["lag_s"]:.3f} s (bound 0.300 s' in f['message']

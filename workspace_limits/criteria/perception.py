@@ -306,13 +306,43 @@ def _fmt(value: float, k: int) -> str:
     return f'{value:.3f} m/s^2'
 
 
+def _min_run(cmp: PerceptionComparison) -> int:
+    """Return the fewest samples a reported run has (``min_duration_s`` on the grid)."""
+    dt = cmp.dt_s
+    return 1 if dt <= 0.0 else max(1, math.ceil((cmp.min_duration_s - 1e-9) / dt))
+
+
 def _masks(cmp: PerceptionComparison) -> dict[str, BoolArray]:
-    return cue_masks(cmp.airplane_cue, cmp.simulator_cue, cmp.threshold, cmp.simulator_tilt)
+    """Return :func:`cue_masks` with every felt-but-unexplained run given one kind.
+
+    On p and q a rotation the airplane pilot does not feel is ``tilt_perceived`` where
+    the tilt coordination explains it and ``spurious_cue`` where it does not (the
+    rotational high-pass washing back); one felt run often holds both, each part shorter
+    than ``min_duration_s`` (the 737 V1 cut's p: 0.17 s of tilt, then 0.10 s of wash
+    back). One felt run is one finding: its kind is decided by its first
+    ``min_duration_s``, the samples a live monitor has when it first reports the run,
+    ``tilt_perceived`` when the tilt coordination explains at least half of them.
+    """
+    m = cue_masks(cmp.airplane_cue, cmp.simulator_cue, cmp.threshold, cmp.simulator_tilt)
+    if cmp.simulator_tilt is None:
+        return m
+    n0 = _min_run(cmp)
+    for k, name in enumerate(CHANNELS):
+        if name not in TILT_CHANNELS:
+            continue
+        tilt, spurious = m['tilt_perceived'][:, k], m['spurious_cue'][:, k]
+        for i, j in _runs(tilt | spurious):
+            if j - i < n0:
+                continue  # too short to be reported either way
+            is_tilt = 2 * int(np.count_nonzero(tilt[i:i + n0])) >= n0
+            tilt[i:j], spurious[i:j] = is_tilt, not is_tilt
+    return m
 
 
 def _long_runs(cmp: PerceptionComparison, mask: BoolArray) -> list[tuple[int, int]]:
     """Return the runs of ``mask`` (N,) at least ``min_duration_s`` long."""
-    return [(i, j) for i, j in _runs(mask) if (j - i) * cmp.dt_s >= cmp.min_duration_s - 1e-9]
+    n0 = _min_run(cmp)
+    return [(i, j) for i, j in _runs(mask) if j - i >= n0]
 
 
 def finding_mask(cmp: PerceptionComparison, kinds: tuple[str, ...] = SAMPLE_KINDS
@@ -436,12 +466,14 @@ def cue_lags(cmp: PerceptionComparison, metrics: dict[str, dict[str, Any]] | Non
         if lag <= cmp.cue_lag_max_s or corr < cmp.cue_lag_min_correlation:
             continue
         t0, t1 = float(cmp.time_s[felt[0]]), float(cmp.time_s[felt[-1]])
+        # Just over the bound reads 0.30 s (bound 0.30 s) at two decimals: show three.
+        d = 2 if f'{lag:.2f}' != f'{cmp.cue_lag_max_s:.2f}' else 3
         out.append({
             'kind': 'cue_lag', 'dof': name, 'channel': name, 't_s': t0, 't_end_s': t1,
             'lag_s': lag, 'size': lag, 'correlation': corr,
             'zero_lag_correlation': m['correlation'], 'limit_s': cmp.cue_lag_max_s,
             'message': (f'{name}: the simulator pilot\'s cue lags the airplane pilot\'s by '
-                        f'{lag:.2f} s (bound {cmp.cue_lag_max_s:.2f} s, correlation '
+                        f'{lag:.{d}f} s (bound {cmp.cue_lag_max_s:.{d}f} s, correlation '
                         f'{corr:.2f}) over t = {t0:.2f} .. {t1:.2f} s: a late cue'),
         })
     return out
