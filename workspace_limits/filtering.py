@@ -28,23 +28,30 @@ class FilterError(ValueError):
     """Invalid input to the low-pass filter (shapes, time base, time constant)."""
 
 
-def _run_py(alpha: FloatArray, u: FloatArray, y: FloatArray) -> None:  # pragma: no cover
-    """Run the recursion over time for every column: alpha (N,), u, y (N, M)."""
+def _run_py(alpha: FloatArray, u: FloatArray, y: FloatArray, prev_u: FloatArray,
+            prev_y: FloatArray) -> None:  # pragma: no cover - compiled
+    """Run the recursion over time for every column: alpha (N,), u, y (N, M).
+
+    ``prev_u``, ``prev_y`` (M,): the last input and output before ``u`` (NaN: none),
+    updated in place, so a signal filtered in parts gives the output of the whole.
+    """
     n, m = u.shape
     for j in range(m):
-        prev_u = math.nan
-        prev_y = math.nan
+        pu = prev_u[j]
+        py = prev_y[j]
         for k in range(n):
             uk = u[k, j]
             if math.isnan(uk):
                 y[k, j] = math.nan
-            elif math.isnan(prev_u):
+            elif math.isnan(pu):
                 y[k, j] = uk  # (re)start at the input
             else:
                 a = alpha[k]
-                y[k, j] = a * prev_y + (1.0 - a) * prev_u
-            prev_u = uk
-            prev_y = y[k, j]
+                y[k, j] = a * py + (1.0 - a) * pu
+            pu = uk
+            py = y[k, j]
+        prev_u[j] = pu
+        prev_y[j] = py
 
 
 _run: Any = _run_py
@@ -83,5 +90,39 @@ def low_pass(t_s: ArrayLike, values: ArrayLike, tau_s: float) -> FloatArray:
     alpha[0] = 0.0
     alpha[1:] = np.exp(-np.diff(t) / tau)
     out = np.empty_like(flat)
-    _run(alpha, flat, out)
+    _run(alpha, flat, out, np.full(flat.shape[1], np.nan), np.full(flat.shape[1], np.nan))
     return out.reshape(u.shape)
+
+
+class LowPass:
+    """:func:`low_pass` of a signal fed in parts: the state carried, the output of the whole.
+
+    ``width`` columns, time constant ``tau_s`` (0: the input is returned).
+    """
+
+    def __init__(self, tau_s: float, width: int) -> None:
+        """Start with no sample."""
+        tau = float(tau_s)
+        if not (math.isfinite(tau) and tau >= 0.0):
+            raise FilterError(f'tau_s must be finite and >= 0, got {tau_s}')
+        self.tau_s = tau
+        self._prev_t = math.nan
+        self._prev_u = np.full(int(width), np.nan)
+        self._prev_y = np.full(int(width), np.nan)
+
+    def run(self, t_s: ArrayLike, values: ArrayLike) -> FloatArray:
+        """Return the filtered ``values`` (N, width) at the next times ``t_s`` (N,)."""
+        t = np.asarray(t_s, dtype=np.float64).reshape(-1)
+        u = np.ascontiguousarray(np.asarray(values, dtype=np.float64).reshape(t.size, -1))
+        if self.tau_s == 0.0 or t.size == 0:
+            return u.copy()
+        if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0.0) or t[0] < self._prev_t:
+            raise FilterError('t_s must be finite and non-decreasing')
+        # One np.exp over the steps, as low_pass does (math.exp may round differently).
+        alpha = np.exp(-np.diff(np.concatenate([[self._prev_t], t])) / self.tau_s)
+        if math.isnan(self._prev_t):
+            alpha[0] = 0.0
+        out = np.empty_like(u)
+        _run(alpha, u, out, self._prev_u, self._prev_y)
+        self._prev_t = float(t[-1])
+        return out
