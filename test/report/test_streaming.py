@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from motion_cueing.model.params import load_params
 from motion_cueing.offline.simulation import run_case
@@ -111,3 +112,83 @@ def test_perception_csv_is_what_numpy_savetxt_writes(tmp_path):
     np.savetxt(tmp_path / 'numpy.csv', data, delimiter=',', header=','.join(CSV_COLUMNS),
                comments='', fmt='%.10g')
     assert (tmp_path / 'ours.csv').read_bytes() == (tmp_path / 'numpy.csv').read_bytes()
+
+
+def _close(a, b, path=''):
+    """Assert nested findings equal, floats within 1e-9 relative (summation order)."""
+    if isinstance(a, dict):
+        assert sorted(a) == sorted(b), path
+        for k in a:
+            _close(a[k], b[k], f'{path}/{k}')
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), path
+        for i, (u, v) in enumerate(zip(a, b)):
+            _close(u, v, f'{path}[{i}]')
+    elif isinstance(a, float):
+        assert a == pytest.approx(b, rel=1e-9, abs=0.0, nan_ok=True), path
+    else:
+        assert a == b, path
+
+
+def _stressing_context():
+    """Return a context whose near-limit, restricted, outside and tilt runs cross chunks."""
+    from workspace_limits.criteria.context import EvaluationContext
+
+    rng = np.random.default_rng(24)
+    n = 3000
+    t = np.arange(n) * 0.01 + 5.0 + rng.uniform(0.0, 2e-3, n)  # jittered time base
+    pose = np.zeros((n, 6))
+    for k in range(6):
+        pose[:, k] = (0.2 + 0.05 * k) * np.sin(t * (0.3 + 0.1 * k) + k)
+    pose[:, 3:5] *= 0.1  # tilts smaller than their targets
+    room = 0.05 + 0.5 * (1.0 + np.sin(t[:, None] * np.arange(1, 7) * 0.7)) ** 2
+    room[:, 3:5] += 0.2  # room for the tilt targets
+    lower, upper = pose - room, pose + room * 0.8
+    feasible = np.ones(n, dtype=bool)
+    starts = np.r_[10:290:30, 910:1190:30, 2610:2990:30]  # away from the tilt holds
+    for s in starts:  # 32 runs outside the stroke: more than 20 listed one by one
+        feasible[s:s + 1 + s % 7] = False
+    lower[~feasible] = upper[~feasible] = np.nan
+    command = np.roll(pose, 9, axis=0) * 1.4
+    command[:30] = np.nan  # not covered at the start
+    tilt = np.zeros((n, 2))
+    tilt[300:900, 0] = 0.08 * np.sin(np.linspace(0.0, np.pi, 600))
+    tilt[1200:2600, 1] = -0.05
+    tilt[1700:1720, 1] = -0.2  # a short peak: not sustained
+    tilt[2990:, 0] = 0.1  # held to the end, too short to check
+    clamped = rng.uniform(size=n) < 0.05
+    return EvaluationContext(
+        time_s=t, pose=pose, lower=lower, upper=upper, feasible=feasible,
+        neutral_lower=np.full(6, -1.2), neutral_upper=np.full(6, 1.0),
+        thresholds=Thresholds(near_limit_fraction=0.1, range_restricted_fraction=0.5),
+        stroke_m=0.3, command=command, tilt_target=tilt, clamped=clamped)
+
+
+def test_criteria_fed_in_chunks_give_the_findings_of_the_whole():
+    from workspace_limits.criteria import run_criteria
+    from workspace_limits.criteria.near_limit import NearLimit
+    from workspace_limits.criteria.outside_stroke import OutsideStroke
+    from workspace_limits.criteria.range_restricted import RangeRestricted
+    from workspace_limits.criteria.tilt import tilt_findings, TiltSegments
+    from workspace_limits.criteria.tracking import tracking_findings, TrackingStats
+
+    ctx = _stressing_context()
+    findings, _ = run_criteria(ctx)
+    kinds = {f['kind'] for f in findings}
+    assert {'near_limit', 'range_restricted', 'outside_stroke', 'tracking_error',
+            'tilt_command_short'} <= kinds  # every accumulator is exercised
+    assert sum(f['kind'] == 'outside_stroke' for f in findings) == 21  # 20 + the rest
+    for size in (1, 7, 256, 1111):
+        accs = (NearLimit(), RangeRestricted(), OutsideStroke(), TiltSegments(),
+                TrackingStats())
+        for start in range(0, ctx.n, size):
+            part = ctx.rows(slice(start, start + size))
+            for acc in accs:
+                acc.add(part)
+        near, restricted, stroke, tilt, tracking = accs
+        th = ctx.thresholds
+        by_kind = (tilt_findings(tilt.result(), th) + near.findings() + restricted.findings()
+                   + tracking_findings(tracking.result(), th) + stroke.findings())
+        order = list(dict.fromkeys(f['kind'] for f in findings))
+        by_kind.sort(key=lambda f: (order.index(f['kind']), f['t_s']))
+        _close(by_kind, findings, f'chunk {size}')

@@ -242,8 +242,14 @@ class EvaluationContext:
 
     def window(self, t_start_s: float, t_end_s: float) -> EvaluationContext:
         """Return the context of the samples with ``t_start_s <= time_s <= t_end_s``."""
-        sel = (self.time_s >= t_start_s) & (self.time_s <= t_end_s)
+        return self.rows((self.time_s >= t_start_s) & (self.time_s <= t_end_s))
 
+    def rows(self, sel: Any) -> EvaluationContext:
+        """Return the context of the samples ``sel`` (a slice, mask or index array) selects.
+
+        Consecutive slices are the chunks a criterion's accumulator takes
+        (``NearLimit.add`` ...): fed in order they give the findings of the whole.
+        """
         def cut(value: Any) -> Any:
             return None if value is None else value[sel]
 

@@ -56,6 +56,123 @@ def sustained_level(time_s: Any, values: Any, hold_s: float) -> tuple[float, int
     return float(mins[a]), a, a + width
 
 
+def segment_figures(t: Any, target: Any, pose_k: Any, upper_k: Any, lower_k: Any,
+                    feasible: Any, command_k: Any, clamped: Any, th: Any, tau: float
+                    ) -> dict[str, Any] | None:
+    """Return the figures of one held segment (its samples only), or None if not checked.
+
+    ``t``, ``target``, ``pose_k``, ``upper_k``, ``lower_k``, ``feasible`` (M,): the
+    segment's samples of the DOF; ``command_k`` (M,) or None, ``clamped`` (M,) or None;
+    ``th`` the :class:`Thresholds`; ``tau`` the tilt time constant, s. None when the
+    segment is shorter than ``tilt_min_duration_s`` or holds no sustained target.
+    """
+    if t[-1] - t[0] < th.tilt_min_duration_s:
+        return None
+    m = int(np.argmax(np.abs(target)))
+    sign = math.copysign(1.0, float(target[m]))
+    level, a, b = sustained_level(t, target * sign, th.tilt_sustain_fraction * tau)
+    if not level >= th.tilt_min_rad:
+        return None  # no sustained target in this segment
+    # Room: the limit wherever the target asked for at least that level.
+    asked = np.flatnonzero(target * sign >= level)
+    room_dir = (upper_k[asked] if sign > 0 else -lower_k[asked])
+    room_dir = np.where(feasible[asked], room_dir, -np.inf)
+    m_room = int(np.argmin(room_dir))
+    i = int(asked[m_room])  # the tightest limit there
+    limit = float(upper_k[i] if sign > 0 else lower_k[i])
+    room = bool(feasible[i] and room_dir[m_room] >= level)
+    j = int(np.argmax(pose_k * sign))
+    entry: dict[str, Any] = {
+        't_s': float(t[0]), 't_end_s': float(t[-1]),
+        'duration_s': float(t[-1] - t[0]),
+        'target_peak': float(target[m]), 'sustained_target': sign * level,
+        'sustained_t_s': float(t[a]),
+        'sustained_end_s': float(t[b - 1]),
+        'achieved_peak': float(pose_k[j]), 'achieved_t_s': float(t[j]),
+        'reached_fraction': float(pose_k[j] * sign / level),
+        'command_peak': None, 'command_reached_fraction': None,
+        'workspace_left': room, 'limit': limit, 'limit_t_s': float(t[i]),
+        'clamped_samples': None, 'time_constant_s': tau,
+    }
+    if command_k is not None:
+        cs = command_k * sign
+        if np.any(np.isfinite(cs)):
+            jc = int(np.nanargmax(cs))
+            entry['command_peak'] = float(sign * cs[jc])
+            entry['command_reached_fraction'] = float(cs[jc] / level)
+    if clamped is not None:
+        entry['clamped_samples'] = int(np.count_nonzero(clamped))
+    return entry
+
+
+#: Columns a held segment keeps of each sample while it lasts.
+_SEGMENT_COLUMNS = ('t', 'target', 'pose', 'upper', 'lower', 'feasible', 'command', 'clamped')
+
+
+class TiltSegments:
+    """The checked tilt segments of a recording fed as consecutive contexts.
+
+    A segment is held while it lasts (its samples of the one DOF: what its figures
+    need), so memory follows the longest held tilt target, not the recording.
+    :meth:`result` is what :func:`tilt_segments` returns for the whole recording.
+    """
+
+    def __init__(self) -> None:
+        """Start before the first sample."""
+        self.n = 0
+        self.has_target = False
+        self.ctx: EvaluationContext | None = None
+        self.open: list[list[dict[str, Any]]] = [[], []]  # per tilt DOF: parts of a run
+        self.checked: list[list[dict[str, Any]]] = [[], []]
+
+    def add(self, ctx: EvaluationContext) -> None:
+        """Feed the next samples."""
+        self.n += ctx.n
+        if ctx.tilt_target is None or ctx.n == 0:
+            return
+        if self.ctx is None:
+            self.ctx = ctx
+        self.has_target = True
+        for d, (col, k) in enumerate(TILT_DOFS):
+            target = ctx.tilt_target[:, col]
+            held = np.isfinite(target) & (np.abs(target) >= ctx.thresholds.tilt_min_rad)
+            local = runs(held)
+            if self.open[d] and not (local and local[0][0] == 0):
+                self._close(d)  # the run ended with the previous context
+            for start, stop in local:
+                seg = slice(start, stop)
+                self.open[d].append({
+                    't': ctx.time_s[seg], 'target': target[seg], 'pose': ctx.pose[seg, k],
+                    'upper': ctx.upper[seg, k], 'lower': ctx.lower[seg, k],
+                    'feasible': ctx.feasible[seg],
+                    'command': None if ctx.command is None else ctx.command[seg, k],
+                    'clamped': None if ctx.clamped is None else ctx.clamped[seg]})
+                if stop < ctx.n:
+                    self._close(d)
+
+    def _close(self, d: int) -> None:
+        parts, self.open[d] = self.open[d], []
+        if not parts or self.ctx is None:
+            return
+        cols = {c: (None if parts[0][c] is None else np.concatenate([p[c] for p in parts]))
+                for c in _SEGMENT_COLUMNS}
+        col, _ = TILT_DOFS[d]
+        entry = segment_figures(cols['t'], cols['target'], cols['pose'], cols['upper'],
+                                cols['lower'], cols['feasible'], cols['command'],
+                                cols['clamped'], self.ctx.thresholds,
+                                float(self.ctx.tilt_time_constant_s[col]))
+        if entry is not None:
+            self.checked[d].append(entry)
+
+    def result(self) -> dict[str, list[dict[str, Any]]]:
+        """Return per tilt DOF (roll, pitch) the checked segments (:func:`tilt_segments`)."""
+        if not self.has_target or self.n < 2:
+            return {}
+        for d in range(len(TILT_DOFS)):
+            self._close(d)
+        return {DOF_NAMES[k]: list(self.checked[d]) for d, (_, k) in enumerate(TILT_DOFS)}
+
+
 def tilt_segments(ctx: EvaluationContext) -> dict[str, list[dict[str, Any]]]:
     """Return per tilt DOF (roll, pitch) the checked segments with their figures.
 
@@ -70,58 +187,9 @@ def tilt_segments(ctx: EvaluationContext) -> dict[str, list[dict[str, Any]]]:
     ``time_constant_s``. Empty without a tilt target.
     """
     def compute() -> dict[str, list[dict[str, Any]]]:
-        out: dict[str, list[dict[str, Any]]] = {}
-        if ctx.tilt_target is None or ctx.n < 2:
-            return out
-        t, th, pose = ctx.time_s, ctx.thresholds, ctx.pose
-        for col, k in TILT_DOFS:
-            target = ctx.tilt_target[:, col]
-            tau = float(ctx.tilt_time_constant_s[col])
-            held = np.isfinite(target) & (np.abs(target) >= th.tilt_min_rad)
-            checked = []
-            for start, stop in runs(held):
-                if t[stop - 1] - t[start] < th.tilt_min_duration_s:
-                    continue
-                seg = slice(start, stop)
-                tg = target[seg]
-                m = int(np.argmax(np.abs(tg)))
-                sign = math.copysign(1.0, float(tg[m]))
-                level, a, b = sustained_level(t[seg], tg * sign,
-                                              th.tilt_sustain_fraction * tau)
-                if not level >= th.tilt_min_rad:
-                    continue  # no sustained target in this segment
-                # Room: the limit wherever the target asked for at least that level.
-                asked = np.flatnonzero(tg * sign >= level) + start
-                room_dir = (ctx.upper[asked, k] if sign > 0 else -ctx.lower[asked, k])
-                room_dir = np.where(ctx.feasible[asked], room_dir, -np.inf)
-                m_room = int(np.argmin(room_dir))
-                i = int(asked[m_room])  # the tightest limit there
-                limit = float(ctx.upper[i, k] if sign > 0 else ctx.lower[i, k])
-                room = bool(ctx.feasible[i] and room_dir[m_room] >= level)
-                j = start + int(np.argmax(pose[seg, k] * sign))
-                entry: dict[str, Any] = {
-                    't_s': float(t[start]), 't_end_s': float(t[stop - 1]),
-                    'duration_s': float(t[stop - 1] - t[start]),
-                    'target_peak': float(tg[m]), 'sustained_target': sign * level,
-                    'sustained_t_s': float(t[start + a]),
-                    'sustained_end_s': float(t[start + b - 1]),
-                    'achieved_peak': float(pose[j, k]), 'achieved_t_s': float(t[j]),
-                    'reached_fraction': float(pose[j, k] * sign / level),
-                    'command_peak': None, 'command_reached_fraction': None,
-                    'workspace_left': room, 'limit': limit, 'limit_t_s': float(t[i]),
-                    'clamped_samples': None, 'time_constant_s': tau,
-                }
-                if ctx.command is not None:
-                    cs = ctx.command[seg, k] * sign
-                    if np.any(np.isfinite(cs)):
-                        jc = int(np.nanargmax(cs))
-                        entry['command_peak'] = float(sign * cs[jc])
-                        entry['command_reached_fraction'] = float(cs[jc] / level)
-                if ctx.clamped is not None:
-                    entry['clamped_samples'] = int(np.count_nonzero(ctx.clamped[seg]))
-                checked.append(entry)
-            out[DOF_NAMES[k]] = checked
-        return out
+        acc = TiltSegments()
+        acc.add(ctx)
+        return acc.result()
 
     result: dict[str, list[dict[str, Any]]] = ctx.memo('tilt', compute)
     return result
@@ -140,9 +208,14 @@ def _platform_advice(seg: dict[str, Any]) -> str:
 
 def find_tilt(ctx: EvaluationContext) -> list[dict[str, Any]]:
     """Return the tilt findings of every sustained target the platform fell short of."""
-    th = ctx.thresholds
+    return tilt_findings(tilt_segments(ctx), ctx.thresholds)
+
+
+def tilt_findings(segments_by_dof: dict[str, list[dict[str, Any]]], th: Any
+                  ) -> list[dict[str, Any]]:
+    """Return the tilt findings of the checked segments (:func:`tilt_segments`)."""
     found: list[dict[str, Any]] = []
-    for name, segments in tilt_segments(ctx).items():
+    for name, segments in segments_by_dof.items():
         k = DOF_NAMES.index(name)
         for seg in segments:
             best = seg['reached_fraction']

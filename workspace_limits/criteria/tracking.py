@@ -19,10 +19,95 @@ import numpy as np
 
 from motion_cueing.model.params import DOF_NAMES
 from workspace_limits.criteria.context import EvaluationContext
-from workspace_limits.criteria.util import best_lag, fmt
+from workspace_limits.criteria.util import fmt, SampleLag
 
 #: Fewest samples a tracking comparison needs (a lag needs a few).
 MIN_SAMPLES = 4
+
+
+class TrackingStats:
+    """Per DOF the tracking figures of a recording fed as consecutive contexts.
+
+    Held per DOF: the peaks, the sums of the RMS difference and the lag search's
+    running sums (:class:`~workspace_limits.criteria.util.SampleLag`), nothing that
+    grows with the length. :meth:`result` is what :func:`tracking_stats` returns for
+    the whole recording.
+    """
+
+    def __init__(self) -> None:
+        """Start before the first sample."""
+        self.n = 0
+        self.has_command = False
+        self.ctx: EvaluationContext | None = None
+        self.valid = np.zeros(6, dtype=np.int64)
+        self.peak_cmd = np.full(6, -np.inf)  # largest |command|
+        self.peak_cmd_value = np.full(6, np.nan)
+        self.peak_cmd_t = np.full(6, np.nan)
+        self.moved = np.full(6, -np.inf)  # largest |achieved| where commanded
+        self.ach_max = np.full(6, -np.inf)
+        self.ach_min = np.full(6, np.inf)
+        self.sq = np.zeros(6)
+        self.span = np.full((6, 2), np.nan)
+        self.lags: list[SampleLag] = []
+
+    def add(self, ctx: EvaluationContext) -> None:
+        """Feed the next samples."""
+        self.n += ctx.n
+        if ctx.command is None:
+            return
+        if self.ctx is None:
+            self.ctx = ctx
+            self.lags = [SampleLag() for _ in DOF_NAMES]
+        self.has_command = True
+        if ctx.n == 0:
+            return
+        t = ctx.time_s
+        for k in range(6):
+            c, a = ctx.command[:, k], ctx.pose[:, k]
+            valid = np.isfinite(c)
+            if not np.any(valid):
+                continue
+            self.valid[k] += int(np.count_nonzero(valid))
+            abs_c = np.where(valid, np.abs(c), -np.inf)
+            j = int(np.argmax(abs_c))
+            if abs_c[j] > self.peak_cmd[k]:
+                self.peak_cmd[k], self.peak_cmd_value[k] = abs_c[j], c[j]
+                self.peak_cmd_t[k] = t[j]
+            av = a[valid]
+            self.moved[k] = max(self.moved[k], float(np.nanmax(np.abs(av))))
+            self.ach_max[k] = max(self.ach_max[k], float(np.nanmax(av)))
+            self.ach_min[k] = min(self.ach_min[k], float(np.nanmin(av)))
+            d = av - c[valid]
+            self.sq[k] += float(np.nansum(d * d))
+            span = t[valid]
+            if np.isnan(self.span[k, 0]):
+                self.span[k, 0] = span[0]
+            self.span[k, 1] = span[-1]
+            self.lags[k].add(t, c, a)
+
+    def result(self) -> dict[str, dict[str, Any]]:
+        """Return per DOF ``command_peak``, ``achieved_peak``, ... (:func:`tracking_stats`)."""
+        out: dict[str, dict[str, Any]] = {}
+        if not self.has_command or self.n < MIN_SAMPLES or self.ctx is None:
+            return out
+        for k, name in enumerate(DOF_NAMES):
+            if not self.valid[k]:
+                continue
+            peak_cmd = float(self.peak_cmd_value[k])
+            moved = float(self.moved[k])
+            if max(abs(peak_cmd), moved) < self.ctx.thresholds.tracking_min_excursion:
+                continue
+            peak_ach = float(self.ach_max[k] if math.copysign(1.0, peak_cmd) > 0.0
+                             else self.ach_min[k])
+            out[name] = {
+                'command_peak': peak_cmd, 'achieved_peak': peak_ach,
+                'peak_ratio': peak_ach / peak_cmd if peak_cmd != 0.0 else math.inf,
+                'lag_s': self.lags[k].lag_s(),
+                'rms_error': float(np.sqrt(self.sq[k] / self.valid[k])),
+                'command_peak_t_s': float(self.peak_cmd_t[k]),
+                'start_t_s': float(self.span[k, 0]), 'end_t_s': float(self.span[k, 1]),
+            }
+        return out
 
 
 def tracking_stats(ctx: EvaluationContext) -> dict[str, dict[str, Any]]:
@@ -31,32 +116,9 @@ def tracking_stats(ctx: EvaluationContext) -> dict[str, dict[str, Any]]:
     Only DOF that moved (``tracking_min_excursion``); empty without a command.
     """
     def compute() -> dict[str, dict[str, Any]]:
-        out: dict[str, dict[str, Any]] = {}
-        if ctx.command is None or ctx.n < MIN_SAMPLES:
-            return out
-        t = ctx.time_s
-        for k, name in enumerate(DOF_NAMES):
-            c, a = ctx.command[:, k], ctx.pose[:, k]
-            valid = np.isfinite(c)
-            if not np.any(valid):
-                continue
-            j = int(np.nanargmax(np.abs(c)))
-            peak_cmd = float(c[j])
-            moved = float(np.nanmax(np.abs(a[valid])))
-            if max(abs(peak_cmd), moved) < ctx.thresholds.tracking_min_excursion:
-                continue
-            s = math.copysign(1.0, peak_cmd)
-            peak_ach = float(np.nanmax(a[valid] * s)) * s
-            span = t[valid]
-            out[name] = {
-                'command_peak': peak_cmd, 'achieved_peak': peak_ach,
-                'peak_ratio': peak_ach / peak_cmd if peak_cmd != 0.0 else math.inf,
-                'lag_s': best_lag(t, c, a),
-                'rms_error': float(np.sqrt(np.nanmean((a[valid] - c[valid]) ** 2))),
-                'command_peak_t_s': float(t[j]),
-                'start_t_s': float(span[0]), 'end_t_s': float(span[-1]),
-            }
-        return out
+        acc = TrackingStats()
+        acc.add(ctx)
+        return acc.result()
 
     result: dict[str, dict[str, Any]] = ctx.memo('tracking', compute)
     return result
@@ -64,9 +126,13 @@ def tracking_stats(ctx: EvaluationContext) -> dict[str, dict[str, Any]]:
 
 def find_tracking_error(ctx: EvaluationContext) -> list[dict[str, Any]]:
     """Return a tracking finding for every DOF that misses a tracking threshold."""
-    th = ctx.thresholds
+    return tracking_findings(tracking_stats(ctx), ctx.thresholds)
+
+
+def tracking_findings(stats: dict[str, dict[str, Any]], th: Any) -> list[dict[str, Any]]:
+    """Return the tracking findings of the figures of :func:`tracking_stats`."""
     found: list[dict[str, Any]] = []
-    for name, st in tracking_stats(ctx).items():
+    for name, st in stats.items():
         k = DOF_NAMES.index(name)
         ratio, lag, rms = st['peak_ratio'], st['lag_s'], st['rms_error']
         problems = []
