@@ -81,17 +81,23 @@ def test_mcap_read_in_bulk_equals_rosbags_message_by_message(tmp_path):
     assert sum(rows) == result.time_s.size
 
 
-def test_report_outputs_identical_in_chunks_and_whole(tmp_path):
+def test_report_outputs_identical_in_chunks_and_whole(tmp_path, monkeypatch):
+    from workspace_limits.report import summary as summary_module
+
     bag, result = _full_bag(tmp_path)
     options = ReportOptions(make_settings(PARAMS), Thresholds(), figures=False)
     outputs = {}
     for name, chunk in (('whole', 10**9), ('tiny', 3)):
+        # read in chunks of 3 messages, evaluated in chunks of 5 samples
+        monkeypatch.setattr(summary_module, 'EVAL_CHUNK', 10**9 if name == 'whole' else 5)
         recording = load_bag(bag, PARAMS.platform, chunk_messages=chunk)
         build_report(recording, PARAMS, options, tmp_path / name)
         outputs[name] = {f: (tmp_path / name / f).read_bytes()
                          for f in ('limits.csv', 'summary.json', 'perception.csv', 'report.md')}
-    assert outputs['tiny'] == outputs['whole']
     summary = json.loads(outputs['whole']['summary.json'])
+    # summary.json: equal but for the summation order of the RMS differences
+    _close(json.loads(outputs['tiny'].pop('summary.json')), summary)
+    assert outputs['tiny'] == {k: v for k, v in outputs['whole'].items() if k != 'summary.json'}
     assert summary['samples_used'] == result.time_s.size
     assert summary['finding_counts']['tilt_target_not_reached'] == 1  # case 1B's diagnosis
 

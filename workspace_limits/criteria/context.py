@@ -283,7 +283,12 @@ def clamped_on(time_s: FloatArray, command: tuple[FloatArray, FloatArray],
     """
     from motion_cueing.model.kinematics import actuator_extensions
 
-    ext_t, ext_v = extensions_command
+    # Only the actuator commands latest at some of the times count.
+    lo = max(int(np.searchsorted(extensions_command[0], time_s[0], side='right')) - 1, 0
+             ) if time_s.size else 0
+    hi = int(np.searchsorted(extensions_command[0], time_s[-1], side='right')
+             ) if time_s.size else 0
+    ext_t, ext_v = extensions_command[0][lo:hi], extensions_command[1][lo:hi]
     hit = np.zeros(ext_t.size, dtype=bool)
     # In blocks: the extension transformation's temporaries are (n, 6, 3) arrays.
     for start in range(0, ext_t.size, _BLOCK):
@@ -303,17 +308,20 @@ def clamped_on(time_s: FloatArray, command: tuple[FloatArray, FloatArray],
 
 def context_from_recording(recording: Recording, limits: TrajectoryLimits,
                            thresholds: Thresholds | None = None,
-                           params: MotionCueingParams | None = None) -> EvaluationContext:
+                           params: MotionCueingParams | None = None,
+                           rows: slice | None = None) -> EvaluationContext:
     """Return the context of a loaded recording and its limits.
 
     ``params``: the parameters file of the report (tilt time constants, geometry for
-    the clamp detection); None: the packaged defaults.
+    the clamp detection); None: the packaged defaults. ``rows``: only the samples of
+    this slice (a chunk: the same values as those rows of the whole context).
     """
     if params is None:
         from motion_cueing.model.params import load_params
 
         params = load_params(None)
-    t = recording.time_s
+    sel = slice(None) if rows is None else rows
+    t = recording.time_s[sel]
     cmd_sig = recording.signal('pose_command')
     tilt_sig = recording.signal('tilt_target')
     ext_cmd = recording.signal('extensions_command')
@@ -324,8 +332,8 @@ def context_from_recording(recording: Recording, limits: TrajectoryLimits,
     used = ('pose_command', 'tilt_target', 'extensions_command')
     extra = OnTimeAxis(t, {k: v for k, v in recording.signals.items() if k not in used})
     return EvaluationContext(
-        time_s=t, pose=recording.pose, lower=limits.lower, upper=limits.upper,
-        feasible=limits.feasible, neutral_lower=limits.neutral_lower,
+        time_s=t, pose=recording.pose[sel], lower=limits.lower[sel], upper=limits.upper[sel],
+        feasible=limits.feasible[sel], neutral_lower=limits.neutral_lower,
         neutral_upper=limits.neutral_upper, thresholds=thresholds or Thresholds(),
         stroke_m=float(limits.settings.stroke_m), command=command, tilt_target=tilt,
         clamped=clamped, tilt_time_constant_s=tilt_time_constants(params), extra=extra)

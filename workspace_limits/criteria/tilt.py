@@ -172,6 +172,11 @@ class TiltSegments:
             self._close(d)
         return {DOF_NAMES[k]: list(self.checked[d]) for d, (_, k) in enumerate(TILT_DOFS)}
 
+    def findings(self) -> list[dict[str, Any]]:
+        """Return the tilt findings of the recording fed so far (:func:`find_tilt`)."""
+        segments = self.result()
+        return [] if self.ctx is None else tilt_findings(segments, self.ctx.thresholds)
+
 
 def tilt_segments(ctx: EvaluationContext) -> dict[str, list[dict[str, Any]]]:
     """Return per tilt DOF (roll, pitch) the checked segments with their figures.

@@ -109,6 +109,11 @@ class TrackingStats:
             }
         return out
 
+    def findings(self) -> list[dict[str, Any]]:
+        """Return the tracking findings of the recording fed so far (as find_tracking_error)."""
+        stats = self.result()
+        return [] if self.ctx is None else tracking_findings(stats, self.ctx.thresholds)
+
 
 def tracking_stats(ctx: EvaluationContext) -> dict[str, dict[str, Any]]:
     """Return per DOF ``command_peak``, ``achieved_peak``, ``peak_ratio``, ``lag_s``, ...

@@ -25,11 +25,11 @@ import numpy as np
 
 from motion_cueing.model.params import DOF_NAMES
 from workspace_limits.compute import TrajectoryLimits
-from workspace_limits.criteria import (context_from_recording, CRITERIA, Criterion,
+from workspace_limits.criteria import (context_from_recording, CriteriaRun, CRITERIA, Criterion,
                                        EvaluationContext, FINDING_KINDS, run_criteria, Thresholds)
 from workspace_limits.criteria.outside_stroke import MAX_STROKE_FINDINGS
-from workspace_limits.criteria.tilt import tilt_segments
-from workspace_limits.criteria.tracking import tracking_stats
+from workspace_limits.criteria.tilt import tilt_segments, TiltSegments
+from workspace_limits.criteria.tracking import tracking_stats, TrackingStats
 from workspace_limits.criteria.util import DOF_UNITS
 from workspace_limits.io.load import Recording
 
@@ -37,7 +37,10 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
     from motion_cueing.model.params import MotionCueingParams
 
 __all__ = ['CRITERIA', 'DOF_UNITS', 'FINDING_KINDS', 'MAX_STROKE_FINDINGS', 'Thresholds',
-           'dof_figures', 'evaluate', 'evaluate_context']
+           'DofFigures', 'dof_figures', 'evaluate', 'evaluate_context']
+
+#: Samples per chunk of the evaluation (:func:`evaluate`): its memory, not the length's.
+EVAL_CHUNK = 1 << 15
 
 
 def _clean(value: Any) -> Any:
@@ -102,6 +105,109 @@ def dof_figures(ctx: EvaluationContext) -> dict[str, dict[str, Any]]:
     return dofs
 
 
+class DofFigures:
+    """:func:`dof_figures` over a recording fed as consecutive contexts (chunks).
+
+    Held: per DOF the extremes so far and where, the near-limit counts; the tracking
+    and tilt figures come from ``tracking`` / ``tilt`` (accumulators fed elsewhere,
+    e.g. a :class:`~workspace_limits.criteria.CriteriaRun`'s) or are fed here.
+    """
+
+    def __init__(self, tracking: TrackingStats | None = None,
+                 tilt: TiltSegments | None = None) -> None:
+        """Start before the first chunk."""
+        self.n = self.n_ok = 0
+        self.ctx: EvaluationContext | None = None
+        self.pose_min = np.full(6, np.inf)
+        self.pose_max = np.full(6, -np.inf)
+        self.near = np.zeros(6, dtype=np.int64)
+        # [lower headroom, upper headroom, available relative]: value, time, available
+        self.best = np.full((3, 6), np.nan)
+        self.best_t = np.full((3, 6), np.nan)
+        self.best_available = np.full(6, np.nan)
+        self._feed = (tracking is None, tilt is None)
+        self.tracking = TrackingStats() if tracking is None else tracking
+        self.tilt = TiltSegments() if tilt is None else tilt
+
+    def add(self, ctx: EvaluationContext) -> None:
+        """Feed the next chunk."""
+        if self.ctx is None:
+            self.ctx = ctx
+        if self._feed[0]:
+            self.tracking.add(ctx)
+        if self._feed[1]:
+            self.tilt.add(ctx)
+        if ctx.n == 0:
+            return
+        self.n += ctx.n
+        self.pose_min = np.minimum(self.pose_min, np.min(ctx.pose, axis=0))
+        self.pose_max = np.maximum(self.pose_max, np.max(ctx.pose, axis=0))
+        if not ctx.n_feasible:
+            return
+        self.n_ok += ctx.n_feasible
+        self.near += np.count_nonzero(ctx.near, axis=0)
+        ok = ctx.feasible[:, None]
+        for j, values in enumerate((ctx.headroom_lower, ctx.headroom_upper,
+                                    ctx.available_relative)):
+            masked = np.where(ok, values, np.nan)
+            for k in range(6):
+                if np.all(np.isnan(masked[:, k])):
+                    continue
+                i = int(np.nanargmin(masked[:, k]))
+                # Strictly smaller: in a tie the first sample stays (as np.nanargmin's).
+                if np.isnan(self.best[j, k]) or masked[i, k] < self.best[j, k]:
+                    self.best[j, k] = values[i, k]
+                    self.best_t[j, k] = ctx.time_s[i]
+                    if j == 2:
+                        self.best_available[k] = ctx.available[i, k]
+
+    def result(self) -> dict[str, dict[str, Any]]:
+        """Return what :func:`dof_figures` returns for the whole recording."""
+        ctx = self.ctx
+        assert ctx is not None, 'no chunk fed'
+        n, n_ok = self.n, self.n_ok
+        dofs: dict[str, Any] = {}
+        for k, name in enumerate(DOF_NAMES):
+            entry: dict[str, Any] = {
+                'unit': DOF_UNITS[k],
+                'range_used': [float(self.pose_min[k]), float(self.pose_max[k])]
+                if n else [None, None],
+                'neutral_lower': float(ctx.neutral_lower[k]),
+                'neutral_upper': float(ctx.neutral_upper[k]),
+                'neutral_range': float(ctx.neutral_range[k]),
+            }
+            entry['excursion'] = (entry['range_used'][1] - entry['range_used'][0]) if n else None
+            for j, side in enumerate(('lower', 'upper')):
+                ok = n_ok > 0
+                entry[f'min_headroom_{side}'] = float(self.best[j, k]) if ok else None
+                entry[f'min_headroom_{side}_t_s'] = float(self.best_t[j, k]) if ok else None
+                entry[f'min_headroom_{side}_relative'] = (
+                    float(self.best[j, k] / ctx.neutral_range[k]) if ok else None)
+            entry['fraction_of_time_near_limit'] = (float(self.near[k]) / n_ok if n_ok
+                                                    else None)
+            entry['min_available_range'] = float(self.best_available[k]) if n_ok else None
+            entry['min_available_range_relative'] = float(self.best[2, k]) if n_ok else None
+            entry['min_available_range_t_s'] = float(self.best_t[2, k]) if n_ok else None
+            dofs[name] = entry
+        for name, stats in self.tracking.result().items():
+            dofs[name]['tracking'] = {k: v for k, v in stats.items()
+                                      if k not in ('start_t_s', 'end_t_s')}
+        for name, segments in self.tilt.result().items():
+            dofs[name]['tilt_targets'] = segments
+        return dofs
+
+
+def _evaluation(findings: list[Any], not_evaluated: list[dict[str, Any]],
+                dofs: dict[str, Any], criteria: tuple[Criterion, ...]) -> dict[str, Any]:
+    kinds = list(dict.fromkeys(k for c in criteria for k in c.kinds))
+    skipped = {n['criterion'] for n in not_evaluated}
+    return {'dofs': dofs, 'findings': findings,
+            'finding_counts': {kind: sum(1 for f in findings if f['kind'] == kind)
+                               for kind in kinds},
+            'criteria_evaluated': [c.name for c in criteria if c.name not in skipped],
+            'not_evaluated': not_evaluated}
+
+
 def evaluate_context(ctx: EvaluationContext, criteria: tuple[Criterion, ...] = CRITERIA
                      ) -> dict[str, Any]:
     """Return the data-dependent part of ``summary.json`` for a context.
@@ -110,13 +216,25 @@ def evaluate_context(ctx: EvaluationContext, criteria: tuple[Criterion, ...] = C
     ``not_evaluated``.
     """
     findings, not_evaluated = run_criteria(ctx, criteria)
-    kinds = list(dict.fromkeys(k for c in criteria for k in c.kinds))
-    skipped = {n['criterion'] for n in not_evaluated}
-    return {'dofs': dof_figures(ctx), 'findings': findings,
-            'finding_counts': {kind: sum(1 for f in findings if f['kind'] == kind)
-                               for kind in kinds},
-            'criteria_evaluated': [c.name for c in criteria if c.name not in skipped],
-            'not_evaluated': not_evaluated}
+    return _evaluation(findings, not_evaluated, dof_figures(ctx), criteria)
+
+
+def evaluate_chunks(contexts: Any, criteria: tuple[Criterion, ...] = CRITERIA
+                    ) -> tuple[dict[str, Any], int]:
+    """Return (what :func:`evaluate_context` returns, samples outside the stroke).
+
+    ``contexts``: the consecutive chunks of a recording (at least one, possibly
+    empty); held is what the accumulators hold, not the recording.
+    """
+    run = CriteriaRun(criteria)
+    dof = DofFigures(run.accumulators.get('tracking'), run.accumulators.get('tilt'))
+    outside = 0
+    for ctx in contexts:
+        run.add(ctx)
+        dof.add(ctx)
+        outside += ctx.n - ctx.n_feasible
+    findings, not_evaluated = run.result()
+    return _evaluation(findings, not_evaluated, dof.result(), criteria), outside
 
 
 def evaluate(recording: Recording, limits: TrajectoryLimits,
@@ -129,9 +247,12 @@ def evaluate(recording: Recording, limits: TrajectoryLimits,
     ``None`` (JSON null).
     """
     th = thresholds or Thresholds()
-    ctx = context_from_recording(recording, limits, th, params)
-    result = evaluate_context(ctx)
-    t, n = ctx.time_s, ctx.n
+    t = recording.time_s
+    n = int(t.size)
+    chunks = (context_from_recording(recording, limits, th, params,
+                                     rows=slice(start, start + EVAL_CHUNK))
+              for start in range(0, max(n, 1), EVAL_CHUNK))
+    result, outside = evaluate_chunks(chunks)
     skipped = dict(recording.skipped)
     duration = float(t[-1] - t[0]) if n else 0.0
     summary = {
@@ -141,7 +262,7 @@ def evaluate(recording: Recording, limits: TrajectoryLimits,
         'samples_used': n,
         'samples_skipped': int(sum(skipped.values())),
         'skipped_by_reason': skipped,
-        'samples_outside_stroke': int(n - ctx.n_feasible),
+        'samples_outside_stroke': int(outside),
         'duration_s': duration,
         'rate_hz': float(1.0 / np.median(np.diff(t))) if n >= 2 and np.median(np.diff(t)) > 0
         else None,
