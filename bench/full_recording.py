@@ -9,7 +9,9 @@ every node topic, about 1.9 million messages. It is made once and cached in
 run, each in a child process of its own: rosbags reads and deserialises every
 message of the bag (``AnyReader.messages`` + ``deserialize``), and
 ``workspace_limits_report`` reports it; wall time and peak RSS (``wait4`` of that
-child) of each. Goals: report wall <= 0.4 x rosbags' time, peak RSS <= 500 MB.
+child) of each. The same for a 2-hour recording of the same kind. Goals: report
+wall <= 0.4 x rosbags' time, peak RSS <= 500 MB at both lengths and about equal
+(within ``RSS_SAME_MB``).
 Writes ``out_dir/full_recording.json``.
 """
 
@@ -32,6 +34,8 @@ DURATION_S = 3600.0
 SEED = 24
 TIME_RATIO_GOAL = 0.4
 RSS_GOAL_MB = 500.0
+LONG_S = 7200.0  # the second, longer recording: memory must not grow with the length
+RSS_SAME_MB = 25.0  # "about equal": peak RSS of the two within this
 
 _ROSBAGS_READ = """
 import sys, time
@@ -71,15 +75,15 @@ def input_csv(path: Path, *, rate_hz: float = RATE_HZ, duration_s: float = DURAT
     return path
 
 
-def full_recording(cache: Path) -> tuple[Path, dict[str, Any]]:
+def full_recording(cache: Path, duration_s: float = DURATION_S) -> tuple[Path, dict[str, Any]]:
     """Return (bag, how it was made), making it with motion_cueing_offline if not cached."""
     cache.mkdir(parents=True, exist_ok=True)
-    stem = f'inputs_{RATE_HZ:g}hz_{DURATION_S:g}s_seed{SEED}'
+    stem = f'inputs_{RATE_HZ:g}hz_{duration_s:g}s_seed{SEED}'
     bag = cache / f'{stem}_bag'
     info_path = cache / f'{stem}.json'
     if bag.is_dir() and (bag / 'metadata.yaml').is_file() and info_path.is_file():
         return bag, json.loads(info_path.read_text())
-    csv = input_csv(cache / f'{stem}.csv')
+    csv = input_csv(cache / f'{stem}.csv', duration_s=duration_s)
     start = time.perf_counter()
     # Only the bag is kept (the offline run's signals.csv of an hour is 240 MB).
     with tempfile.TemporaryDirectory(prefix='offline_', dir=cache) as offline:
@@ -110,40 +114,61 @@ def _child(argv: list[str]) -> tuple[float, float, str]:
     return wall, usage.ru_maxrss / 1024.0, out
 
 
-def run(out_dir: Path) -> dict[str, Any]:
-    """Run the benchmark; write out_dir/full_recording.json and return it."""
-    out_dir = Path(out_dir)
-    bag, made = full_recording(out_dir / 'full_recording')
-    bag_mb = sum(f.stat().st_size for f in bag.iterdir()) / 1e6
-    load_before = os.getloadavg()[0]
+def _measure(bag: Path, report_dir: Path) -> dict[str, Any]:
+    """Return rosbags' read and the report of one bag, one after the other (same load)."""
     rosbags_s, rosbags_rss, printed = _child([sys.executable, '-c', _ROSBAGS_READ, str(bag)])
-    n_messages = int(printed.split()[0])
-    report_dir = out_dir / 'full_recording' / 'report'
     report_s, report_rss, _ = _child([sys.executable, '-m', 'workspace_limits.report.cli',
                                       str(bag), '--out', str(report_dir), '--quiet'])
     summary = json.loads((report_dir / 'summary.json').read_text())
-    ratio = report_s / rosbags_s
+    return {'bag': str(bag), 'bag_mb': round(sum(f.stat().st_size for f in bag.iterdir())
+                                             / 1e6, 1),
+            'messages': int(printed.split()[0]), 'pose_samples': summary['samples_used'],
+            'duration_s': summary['duration_s'],
+            'rosbags_read_deserialize_s': round(rosbags_s, 2),
+            'rosbags_peak_rss_mb': round(rosbags_rss, 1),
+            'report_wall_s': round(report_s, 2), 'report_peak_rss_mb': round(report_rss, 1),
+            'report_to_rosbags_time_ratio': round(report_s / rosbags_s, 3),
+            'findings': summary['finding_counts']}
+
+
+def run(out_dir: Path) -> dict[str, Any]:
+    """Run the benchmark; write out_dir/full_recording.json and return it.
+
+    The hour, then the same kind of recording of ``LONG_S`` (two hours): the report's
+    peak RSS of both shows whether its memory depends on the length.
+    """
+    out_dir = Path(out_dir)
+    cache = out_dir / 'full_recording'
+    bag, made = full_recording(cache)
+    long_bag, _ = full_recording(cache, LONG_S)
+    load_before = os.getloadavg()[0]
+    hour = _measure(bag, cache / 'report')
+    load_mid = os.getloadavg()[0]
+    long = _measure(long_bag, cache / 'report_long')
+    ratio = hour['report_to_rosbags_time_ratio']
+    rss, rss_long = hour['report_peak_rss_mb'], long['report_peak_rss_mb']
+    growth = rss_long - rss
+    independent = max(rss, rss_long) <= RSS_GOAL_MB and abs(growth) <= RSS_SAME_MB
     result: dict[str, Any] = {
-        'bag': str(bag), 'bag_mb': round(bag_mb, 1), 'messages': n_messages,
-        'pose_samples': summary['samples_used'], 'duration_s': summary['duration_s'],
-        'made_by': made['command'],
-        'rosbags_read_deserialize_s': round(rosbags_s, 2),
-        'rosbags_peak_rss_mb': round(rosbags_rss, 1),
-        'report_wall_s': round(report_s, 2),
-        'report_peak_rss_mb': round(report_rss, 1),
-        'report_to_rosbags_time_ratio': round(ratio, 3),
+        **{k: v for k, v in hour.items()}, 'made_by': made['command'],
         'time_ratio_goal': TIME_RATIO_GOAL, 'time_ratio_goal_met': ratio <= TIME_RATIO_GOAL,
-        'peak_rss_goal_mb': RSS_GOAL_MB, 'peak_rss_goal_met': report_rss <= RSS_GOAL_MB,
-        'findings': summary['finding_counts'],
+        'peak_rss_goal_mb': RSS_GOAL_MB, 'peak_rss_goal_met': rss <= RSS_GOAL_MB,
+        'long': long,
+        'long_peak_rss_growth_mb': round(growth, 1),
+        'peak_rss_independent_of_length': independent,
         'load_average_1min_before': round(load_before, 2),
+        'load_average_1min_between': round(load_mid, 2),
         'load_average_1min_after': round(os.getloadavg()[0], 2),
         'machine': platform.platform(), 'cpu_count': os.cpu_count(),
     }
-    print(f'full recording ({n_messages} messages, {bag_mb:.0f} MB): report {report_s:.1f} s '
-          f'= {ratio:.2f} x rosbags\' read {rosbags_s:.1f} s (goal <= {TIME_RATIO_GOAL}: '
-          f'{"met" if ratio <= TIME_RATIO_GOAL else "NOT met"}); peak RSS {report_rss:.0f} MB '
-          f'(goal <= {RSS_GOAL_MB:.0f}: {"met" if report_rss <= RSS_GOAL_MB else "NOT met"})',
-          flush=True)
+    print(f'full recording ({hour["messages"]} messages, {hour["bag_mb"]:.0f} MB): report '
+          f'{hour["report_wall_s"]:.1f} s = {ratio:.2f} x rosbags\' read '
+          f'{hour["rosbags_read_deserialize_s"]:.1f} s (goal <= {TIME_RATIO_GOAL}: '
+          f'{"met" if ratio <= TIME_RATIO_GOAL else "NOT met"}); peak RSS {rss:.0f} MB at '
+          f'{hour["duration_s"] / 3600:.0f} h, {rss_long:.0f} MB at '
+          f'{long["duration_s"] / 3600:.0f} h (goal <= {RSS_GOAL_MB:.0f} MB whatever the '
+          f'length: {"met" if independent else "NOT met"}); {long["duration_s"] / 3600:.0f} h: '
+          f'{long["report_to_rosbags_time_ratio"]:.2f} x rosbags', flush=True)
     (out_dir / 'full_recording.json').write_text(json.dumps(result, indent=2) + '\n')
     return result
 
