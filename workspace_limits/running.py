@@ -310,7 +310,7 @@ class LaggedProducts:
         rn = _correlate(ext_y, xc)  # pairs (x[j], y[j - q]), q = k + 1 - s
         self._pos += rp[::-1]
         self._neg += rn[::-1]
-        self.syy1 += float(_correlate(ext_y[k:], yc)[0])  # pairs (y[j - 1], y[j])
+        self.syy1 += float(np.dot(ext_y[k:k + yc.size], yc))  # pairs (y[j - 1], y[j])
         self.sx += float(np.sum(xc))
         self.sy += float(np.sum(yc))
         self.sxx += float(np.dot(xc, xc))
@@ -337,6 +337,7 @@ def _correlate(ext: FloatArray, chunk: FloatArray) -> FloatArray:
         return np.zeros(0)
     if h <= 128 or chunk.size <= 64:
         return np.correlate(ext, chunk, mode='valid')
-    size = 1 << int(math.ceil(math.log2(ext.size + chunk.size)))
+    # Circular correlation of this size has no wrap-around in the h + 1 sums kept.
+    size = 1 << int(math.ceil(math.log2(ext.size)))
     spec = np.fft.rfft(ext, size) * np.conj(np.fft.rfft(chunk, size))
     return np.fft.irfft(spec, size)[:h + 1]
