@@ -273,7 +273,7 @@ def test_findings_start_at_the_first_sample_above_the_threshold_for_both_pilots(
 
 
 def _split_rotation(tilt_samples):
-    """q felt for 0.3 s (dt 0.05, six samples), the first ``tilt_samples`` from the tilt.
+    """Felt q for 0.3 s (dt 0.05, six samples), the first ``tilt_samples`` from the tilt.
 
     The airplane pilot feels nothing; the felt run is 0.3 s, longer than min_duration_s
     (0.2 s), while either part alone may be shorter. Seen in the 737 V1 cut's p at 29.1 s:
