@@ -115,8 +115,9 @@
         eta_0: 1.0
 
     cueing:
-      # Washout algorithm of the pipeline: adaptive (the seed's four adaptive channels,
-      # Table 2.1, `washout.*`) or classical (Reid & Nahon form, `classical.*`).
+      # Cueing algorithm of the pipeline: adaptive (the seed's four adaptive channels,
+      # Table 2.1, `washout.*`), classical (Reid & Nahon form, `classical.*`) or mpc
+      # (model-predictive cueing, `mpc.*`, docs/mpc.md).
       algorithm: adaptive
 
     classical:
@@ -146,6 +147,72 @@
       # [roll, pitch, yaw]: rotational high-pass.
       rotation_hp_natural_frequency_radps: [1.0, 1.0, 1.0]
       rotation_hp_damping: [1.0, 1.0, 1.0]
+
+    mpc:
+      # Model-predictive cueing (docs/mpc.md): at every step a quadratic program (OSQP)
+      # plans the platform's accelerations over a horizon so that the simulator pilot's
+      # perceived specific force and rotation (the perception.* models, linear) follow
+      # the airplane pilot's, with every actuator inside the usable stroke (leg lengths
+      # linearised about the previous plan), bounded rates and accelerations, and the
+      # tilt rate below the rotation threshold. The numbers are this project's choice,
+      # from the design runs on case 1A and the 737 take-off (docs/mpc.md, "Design").
+      horizon_s: 2.0               # prediction horizon, s (whole cueing steps)
+      # Move blocking: the platform acceleration is constant over each of `blocks`
+      # blocks; the first `single_step_blocks` last one step, the others grow
+      # geometrically to fill the horizon. The cost is evaluated at every step.
+      blocks: 12
+      single_step_blocks: 2
+      # Cost per second of the horizon. Perceived error in threshold units, per
+      # channel [f_x, f_y, f_z, p, q, r]: a channel with a small error counts more.
+      perceived_weight: [1.0, 2.0, 4.0, 2.0, 4.0, 2.0]
+      # Per DOF [x, y, z, roll, pitch, yaw], units 1/m^2 (1/rad^2) per second and the
+      # like. Pitch is cheap to hold: a sustained surge cue is a sustained tilt.
+      position_weight: [0.3, 0.3, 0.3, 0.3, 0.05, 0.3]
+      velocity_weight: [0.3, 0.3, 0.3, 1.0, 1.0, 1.0]
+      acceleration_weight: [0.01, 0.01, 0.01, 0.05, 0.05, 0.05]   # must be > 0
+      move_weight: [0.01, 0.01, 0.01, 0.05, 0.05, 0.05]   # per change between blocks
+      # Terminal cost at the end of the horizon: the washout to the null pose.
+      terminal_position_weight: [20.0, 20.0, 20.0, 2.0, 2.0, 20.0]
+      terminal_velocity_weight: [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]
+      # Bounds of the commanded motion, [x, y, z] and [roll, pitch, yaw] (Euler rates).
+      velocity_max_mps: [0.8, 0.8, 0.8]
+      angular_velocity_max_radps: [0.5, 0.5, 0.5]
+      acceleration_max_mps2: [5.0, 5.0, 5.0]
+      angular_acceleration_max_radps2: [3.0, 3.0, 3.0]
+      # Every actuator extension within platform.usable_stroke_m minus this margin, m
+      # (the margin keeps the linearisation error and the actuator lag inside).
+      stroke_margin_m: 0.05
+      # Roll and pitch rates differ from the airplane's by at most the rotation
+      # threshold (perception.rate_threshold_radps) minus this margin, rad/s: a tilt
+      # is not felt as a rotation.
+      tilt_rate_margin_radps: 0.002
+      # The future input is unknown: over the horizon the airplane's deviation from
+      # the 1 g rest decays with these time constants, s (.inf: held).
+      force_decay_s: 5.0           # specific force
+      rate_decay_s: 1.0            # body rates
+      # The airplane pilot's perception is tracked at this scale (1: unscaled; the
+      # workspace is kept by the constraints, not by scaling).
+      reference_scale: 1.0
+      actuator_lag: true           # predict the first-order actuator model (eq. 2-73)
+      # Exact cab signals (g sin(theta), 1 - cos, rotated accelerations) along the
+      # previous plan as a known correction of the linear model.
+      nonlinear_correction: true
+      # OSQP: tolerances, iteration cap per step, wall-clock budget per step, s
+      # (0.0: none, so equal inputs give equal commands whatever the load; a live
+      # node at 100 Hz on a loaded machine may want 0.004). A step whose solve fails
+      # (status not solved, or solved inaccurate above accept_primal_residual) or
+      # runs out of budget follows the previous plan, shifted.
+      eps_abs: 1.0e-3
+      eps_rel: 1.0e-3
+      max_iterations: 400
+      time_budget_s: 0.0
+      accept_primal_residual: 2.0e-3
+      # After failures in a row for this long, s (the shifted plan stays valid for
+      # about a horizon), the fallback: settle (a bounded return to the null pose,
+      # then the adaptive washout) or adaptive (the adaptive washout at once, from
+      # the current pose and velocity).
+      failure_limit_s: 0.5
+      fallback: settle
 
     limits:
       # Table 3.1 maximum single-DOF excursions, the targets of the seed's

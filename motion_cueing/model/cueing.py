@@ -25,13 +25,25 @@ Two implementations of the step give the same numbers (to 1e-12, tested): the
 compiled kernel of the algorithm (:mod:`motion_cueing.model.cueing_kernels`, numba),
 used when the algorithm has one, and the numpy modules, which are the reference
 and the path of an algorithm without a kernel (``compiled=False`` forces it).
+
+``cueing.algorithm: mpc`` (:mod:`motion_cueing.model.mpc`) replaces the clamps,
+scaling, frame transformations and washout by the model-predictive controller, fed
+with the airplane pilot's specific force (eq. 2-9 from the cg along
+``input.lever_arm_m + perception.head_position_m``, the evaluation's airplane pilot)
+and the body rates; the extension transformation and its clamp stay. After
+``mpc.failure_limit_s`` of solver failures in a row it falls back (``mpc.fallback``):
+``settle`` commands the bounded return to the null pose of
+:mod:`motion_cueing.model.settle` and then runs the adaptive washout from there;
+``adaptive`` runs the adaptive washout at once from the current pose and velocity.
+:meth:`CueingPipeline.reset` and :meth:`CueingPipeline.engage_from_pose` return to the
+MPC. :meth:`CueingPipeline.diagnostics` reports the mode and the solver's counters.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Any, TypeVar
+from typing import Any, TYPE_CHECKING, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -39,11 +51,16 @@ from numpy.typing import ArrayLike, NDArray
 from motion_cueing.model.input_transform import (angular_acceleration_backward,
                                                  centroid_specific_force)
 from motion_cueing.model.integrator import ABM2History, abm2_step
-from motion_cueing.model.kinematics import actuator_extensions, quiescent_extension
+from motion_cueing.model.kinematics import (actuator_extensions, quiescent_extension,
+                                            rotation_base_platform)
 from motion_cueing.model.params import MotionCueingParams
 from motion_cueing.model.scaling import scale_inputs
 from motion_cueing.model.classical_washout import ClassicalWashout
 from motion_cueing.model.washout import AdaptiveWashout, STATE_SIZE
+
+if TYPE_CHECKING:
+    from motion_cueing.model.mpc import MPCCueing
+    from motion_cueing.model.settle import SettleTrajectory
 
 FloatArray = NDArray[np.float64]
 
@@ -57,6 +74,13 @@ MAX_SUBSTEP_S = 0.1
 #: Longest dt accepted by :meth:`CueingPipeline.step`, s.
 MAX_DT_S = 10.0
 
+
+#: Bounds of the settle that ``mpc.fallback: settle`` commands, per DOF (m/s, rad/s;
+#: m/s^2, rad/s^2): the cueing node's default settle bounds.
+FALLBACK_SETTLE_VELOCITY_MAX = (0.5, 0.5, 0.5, 0.25, 0.25, 0.25)
+FALLBACK_SETTLE_ACCELERATION_MAX = (0.6, 0.6, 0.6, 0.3, 0.3, 0.3)
+#: Modes of the ``mpc`` algorithm (:meth:`CueingPipeline.diagnostics`).
+MPC_MODES = ('mpc', 'settle', 'adaptive')
 
 _ZERO3 = np.zeros(3)
 _ZERO_STATE = np.zeros(STATE_SIZE)
@@ -181,7 +205,10 @@ def kernel_tilt_rate(washout: object, a_inertial_mps2: ArrayLike) -> FloatArray:
 
 
 def make_washout(params: MotionCueingParams) -> AdaptiveWashout | ClassicalWashout:
-    """Return the washout object ``cueing.algorithm`` selects (adaptive or classical)."""
+    """Return the washout object ``cueing.algorithm`` selects (adaptive or classical).
+
+    For ``mpc``: the adaptive washout, its fallback.
+    """
     if params.cueing.algorithm == 'classical':
         if params.classical is None:
             raise CueingInputError('cueing.algorithm is classical but classical.* is missing')
@@ -193,7 +220,8 @@ class CueingPipeline:
     """Stateful motion cueing: one :meth:`step` per input sample."""
 
     def __init__(self, params: MotionCueingParams, *,
-                 command_stroke_m: float | None = None, compiled: bool = True) -> None:
+                 command_stroke_m: float | None = None, compiled: bool = True,
+                 rate_hz: float | None = None) -> None:
         """
         Set up from ``params``; clamp extensions to ``command_stroke_m`` (half stroke).
 
@@ -201,6 +229,8 @@ class CueingPipeline:
         value. It must lie in (|quiescent extension|, stroke_m]. ``compiled``: use the
         algorithm's compiled kernel if it has one (loaded or compiled here, so the
         first step costs no more than the others); False: the numpy reference.
+        ``rate_hz``: the nominal step rate (None: ``params.rate_hz``); the MPC builds
+        its prediction model for steps of 1 / rate_hz, the filters ignore it.
         """
         self.params = params
         self.geometry = params.platform
@@ -215,6 +245,17 @@ class CueingPipeline:
         self.command_stroke_m = stroke
         self.washout = make_washout(params)
         self._first_order = params.input_hold == 'first_order'
+        self._mpc: MPCCueing | None = None
+        if params.cueing.algorithm == 'mpc':
+            from motion_cueing.model.mpc import MPCCueing
+
+            rate = params.rate_hz if rate_hz is None else float(rate_hz)
+            if not (math.isfinite(rate) and rate > 0.0):
+                raise CueingInputError(f'rate_hz must be > 0, got {rate_hz}')
+            self._mpc = MPCCueing(params, 1.0 / rate)
+            arm = np.asarray(params.input.lever_arm_m, dtype=np.float64)
+            self._arms_m = np.stack([arm, arm + params.perception.head_position_m])
+            self.mpc_fallbacks = 0
         self._kernel: Any = None
         if compiled:
             from motion_cueing.model import cueing_kernels as ck
@@ -230,8 +271,13 @@ class CueingPipeline:
 
     @property
     def compiled(self) -> bool:
-        """Whether steps run on the algorithm's compiled kernel (else numpy)."""
-        return self._kernel is not None
+        """Whether steps run on the algorithm's compiled kernel (else numpy or the MPC)."""
+        return self._kernel is not None and self._mpc is None
+
+    @property
+    def mpc(self) -> MPCCueing | None:
+        """Return the model-predictive controller (``cueing.algorithm: mpc``), or None."""
+        return self._mpc
 
     def reset(self) -> None:
         """Return to the quiescent state with the gains at their initial values."""
@@ -239,6 +285,15 @@ class CueingPipeline:
         self._history = ABM2History()
         # The previous sample [f_cg, omega, omega_dot as used] (9,); None: none yet.
         self._last_input: FloatArray | None = None
+        if self._mpc is not None:
+            self._mpc.reset()
+            self._enter_mpc_mode()
+
+    def _enter_mpc_mode(self) -> None:
+        self.mode = 'mpc'
+        self._settle: SettleTrajectory | None = None
+        self._settle_t_s = 0.0
+        self._rate_out = np.zeros(6)
 
     def _warm_up(self) -> None:
         """Run the kernel once on a scratch copy: compile or load it now, not later."""
@@ -266,6 +321,9 @@ class CueingPipeline:
             raise CueingInputError('engage_from_pose needs a finite pose and velocity')
         self.reset()
         self._state = self.washout.state_from_pose(pose_arr, vel, previous)
+        if self._mpc is not None:
+            self._mpc.engage(pose_arr, vel)
+            self._rate_out = vel.copy()
 
     @property
     def state(self) -> FloatArray:
@@ -275,7 +333,20 @@ class CueingPipeline:
     @property
     def state_is_finite(self) -> bool:
         """Whether every filter state is finite (always, unless something is broken)."""
-        return bool(np.all(np.isfinite(self._state)))
+        return bool(np.all(np.isfinite(self._state))) and (
+            self._mpc is None or bool(np.all(np.isfinite(self._mpc.x))))
+
+    def diagnostics(self) -> dict[str, Any]:
+        """Return the algorithm's own counters ({} for the filters).
+
+        ``mpc``: ``mpc_mode`` (``MPC_MODES``), ``mpc_fallbacks`` and the controller's
+        ``mpc_steps``, ``mpc_failures``, ``mpc_failure_streak``, ``mpc_last_iterations``,
+        ``mpc_last_status``, ``mpc_last_solve_ms`` (:meth:`MPCCueing.diagnostics`).
+        """
+        if self._mpc is None:
+            return {}
+        return {'mpc_mode': self.mode, 'mpc_fallbacks': self.mpc_fallbacks,
+                **self._mpc.diagnostics()}
 
     def step(self, f_cg_body_mps2: ArrayLike, omega_body_radps: ArrayLike, dt_s: float,
              omega_dot_body_radps2: ArrayLike | None = None) -> CueingOutput:
@@ -296,6 +367,12 @@ class CueingPipeline:
             raise CueingInputError(f'dt_s must be a number, got {dt_s!r}') from None
         if not (math.isfinite(dt) and 0.0 < dt <= MAX_DT_S):
             raise CueingInputError(f'dt_s must be in (0, {MAX_DT_S}] s, got {dt}')
+        if self._mpc is not None and self.mode != 'adaptive':
+            return self._step_mpc(
+                _vector3('f_cg_body_mps2', f_cg_body_mps2),
+                _vector3('omega_body_radps', omega_body_radps), dt,
+                None if omega_dot_body_radps2 is None
+                else _vector3('omega_dot_body_radps2', omega_dot_body_radps2))
         if self._kernel is not None:
             f_fast, w_fast = _fast3(f_cg_body_mps2), _fast3(omega_body_radps)
             wd_fast = (None if omega_dot_body_radps2 is None
@@ -362,6 +439,86 @@ class CueingPipeline:
             tilt_rate_radps=_readonly(kernel_tilt_rate(self.washout,
                                                        out[ck.O_AI:ck.O_AI + 3])),
         )
+
+    def _step_mpc(self, f_cg: FloatArray, omega: FloatArray, dt: float,
+                  omega_dot_given: FloatArray | None) -> CueingOutput:
+        """Step the model-predictive controller (or its settle fallback)."""
+        mpc = self._mpc
+        assert mpc is not None
+        p = self.params
+        last = self._last_input
+        if omega_dot_given is None:
+            omega_dot = angular_acceleration_backward(
+                omega, None if last is None else last[3:6], dt)
+        else:
+            omega_dot = omega_dot_given
+        # eq. 2-9 to the motion centroid and to the airplane pilot's head, in one call
+        f_centroid, f_pilot = centroid_specific_force(f_cg, omega, omega_dot, self._arms_m)
+        scale = mpc.problem.mpc.reference_scale
+        rest = np.array([0.0, 0.0, -p.gravity_mps2])
+        f_ref = rest + scale * (f_pilot - rest)
+        omega_ref = scale * omega
+        if self.mode == 'settle':
+            settle = self._settle
+            assert settle is not None
+            self._settle_t_s += dt
+            pose, rate = settle.sample(self._settle_t_s)
+            acc = (rate - self._rate_out) / dt
+            tilt_rate = rate[3:5]
+            if self._settle_t_s >= settle.duration_s:  # at rest in the null pose
+                self._engage_filter(np.zeros(6), np.zeros(6))
+        else:
+            res = mpc.step(f_pilot, omega, dt)
+            pose, rate, acc = res.pose, res.rate, res.acceleration
+            tilt_rate = rate[3:5] - omega_ref[0:2]
+            if mpc.fallback_due:
+                self._fall_back(pose, rate)
+        if not (np.all(np.isfinite(pose)) and np.all(np.isfinite(rate))):
+            raise CueingStateError('MPC state became non-finite')
+        self._rate_out = np.array(rate)
+        self._last_input = np.concatenate([f_cg, omega, omega_dot])
+        ext = actuator_extensions(pose, self.geometry)  # eq. 2-69, 2-70
+        s = self.command_stroke_m
+        clamped = ~(np.abs(ext) <= s)
+        ext = np.clip(np.where(np.isfinite(ext), ext, self.quiescent_extensions_m), -s, s)
+        r = rotation_base_platform(pose[3], pose[4], pose[5])
+        a_i = r @ f_ref + np.array([0.0, 0.0, p.gravity_mps2])  # eq. 2-18, 2-20
+        out_clamped = np.array(clamped)
+        out_clamped.setflags(write=False)
+        return CueingOutput(
+            pose_command=_readonly(pose),
+            extensions_command_m=_readonly(ext),
+            extensions_clamped=out_clamped,
+            f_centroid_mps2=_readonly(f_centroid),
+            f_scaled_mps2=_readonly(f_ref),
+            omega_scaled_radps=_readonly(omega_ref),
+            a_inertial_mps2=_readonly(a_i),
+            euler_rates_input_radps=_readonly(rate[3:6]),
+            platform_acceleration_mps2=_readonly(acc[0:3]),
+            tilt_target_rad=_readonly(tilt_target(f_ref)),
+            gains=_readonly(np.ones(6)),
+            tilt_rate_radps=_readonly(tilt_rate),
+        )
+
+    def _fall_back(self, pose: FloatArray, rate: FloatArray) -> None:
+        """Leave the MPC after its failure limit: settle, or the adaptive washout now."""
+        assert self.params.mpc is not None
+        self.mpc_fallbacks += 1
+        if self.params.mpc.fallback == 'settle':
+            from motion_cueing.model.settle import plan_settle
+
+            self._settle = plan_settle(pose, rate, FALLBACK_SETTLE_VELOCITY_MAX,
+                                       FALLBACK_SETTLE_ACCELERATION_MAX)
+            self._settle_t_s = 0.0
+            self.mode = 'settle'
+        else:
+            self._engage_filter(pose, rate)
+
+    def _engage_filter(self, pose: FloatArray, rate: FloatArray) -> None:
+        """Hand over to the adaptive washout at ``pose`` moving at ``rate``."""
+        self._state = self.washout.state_from_pose(pose, rate, self._state)
+        self._history = ABM2History()
+        self.mode = 'adaptive'
 
     def _scaled(self, f_cg: FloatArray, omega: FloatArray, omega_dot: FloatArray
                 ) -> tuple[FloatArray, FloatArray, FloatArray]:

@@ -227,7 +227,9 @@ class WashoutParams:
 
 
 #: Names accepted by ``cueing.algorithm``.
-CUEING_ALGORITHMS = ('adaptive', 'classical')
+CUEING_ALGORITHMS = ('adaptive', 'classical', 'mpc')
+#: What the model-predictive cueing does after repeated solver failures (``mpc.fallback``).
+MPC_FALLBACKS = ('settle', 'adaptive')
 
 
 @dataclass(frozen=True)
@@ -276,6 +278,104 @@ class ClassicalWashoutParams:
             object.__setattr__(self, name, arr)
         _positive('classical.tilt_rate_limit_radps', self.tilt_rate_limit_radps)
         _positive('classical.tilt_tracking_gain_per_s', self.tilt_tracking_gain_per_s)
+
+
+def _nonnegative_array(name: str, value: Any, length: int) -> NDArray[np.float64]:
+    arr = _array(name, value, length)
+    if np.any(arr < 0.0):
+        raise ParamsError(f'{name} must be >= 0')
+    return arr
+
+
+@dataclass(frozen=True)
+class MPCParams:
+    """Model-predictive cueing, ``mpc.*`` keys (docs/mpc.md, :mod:`motion_cueing.model.mpc`).
+
+    Six-element arrays: weights per channel [f_x, f_y, f_z, p, q, r] (``perceived_weight``)
+    or per DOF [x, y, z, roll, pitch, yaw]; bounds per axis, translations and rotations
+    apart (units in the names). Costs are per second of the horizon, the perceived error
+    in threshold units (``perception.*_threshold_*``).
+    """
+
+    horizon_s: float
+    blocks: int
+    single_step_blocks: int
+    perceived_weight: NDArray[np.float64]
+    position_weight: NDArray[np.float64]
+    velocity_weight: NDArray[np.float64]
+    acceleration_weight: NDArray[np.float64]
+    move_weight: NDArray[np.float64]
+    terminal_position_weight: NDArray[np.float64]
+    terminal_velocity_weight: NDArray[np.float64]
+    velocity_max_mps: NDArray[np.float64]
+    angular_velocity_max_radps: NDArray[np.float64]
+    acceleration_max_mps2: NDArray[np.float64]
+    angular_acceleration_max_radps2: NDArray[np.float64]
+    stroke_margin_m: float
+    tilt_rate_margin_radps: float
+    force_decay_s: float
+    rate_decay_s: float
+    reference_scale: float
+    actuator_lag: bool
+    nonlinear_correction: bool
+    eps_abs: float
+    eps_rel: float
+    max_iterations: int
+    time_budget_s: float
+    accept_primal_residual: float
+    failure_limit_s: float
+    fallback: str
+
+    def __post_init__(self) -> None:
+        _positive('mpc.horizon_s', self.horizon_s)
+        if int(self.blocks) < 1:
+            raise ParamsError('mpc.blocks must be >= 1')
+        if not 0 <= int(self.single_step_blocks) <= int(self.blocks):
+            raise ParamsError('mpc.single_step_blocks must be in [0, mpc.blocks]')
+        for name in ('perceived_weight', 'position_weight', 'velocity_weight',
+                     'acceleration_weight', 'move_weight', 'terminal_position_weight',
+                     'terminal_velocity_weight'):
+            object.__setattr__(self, name,
+                               _nonnegative_array(f'mpc.{name}', getattr(self, name), 6))
+        if not np.sum(self.perceived_weight) > 0.0:
+            raise ParamsError('mpc.perceived_weight: at least one channel must be > 0')
+        if not np.all(self.acceleration_weight > 0.0):
+            raise ParamsError('mpc.acceleration_weight must be > 0 (it keeps the problem '
+                              'strictly convex)')
+        for name in ('velocity_max_mps', 'angular_velocity_max_radps', 'acceleration_max_mps2',
+                     'angular_acceleration_max_radps2'):
+            arr = _array(f'mpc.{name}', getattr(self, name), 3)
+            if np.any(arr <= 0.0):
+                raise ParamsError(f'mpc.{name} must be > 0')
+            object.__setattr__(self, name, arr)
+        for name in ('stroke_margin_m', 'tilt_rate_margin_radps', 'failure_limit_s',
+                     'time_budget_s', 'accept_primal_residual'):
+            if _finite(f'mpc.{name}', getattr(self, name)) < 0.0:
+                raise ParamsError(f'mpc.{name} must be >= 0')
+        for name in ('force_decay_s', 'rate_decay_s'):  # .inf: the input is held
+            value = float(getattr(self, name))
+            if math.isnan(value) or value <= 0.0:
+                raise ParamsError(f'mpc.{name} must be > 0 (.inf: held)')
+        if not 0.0 < _finite('mpc.reference_scale', self.reference_scale) <= 1.0:
+            raise ParamsError('mpc.reference_scale must be in (0, 1]')
+        _positive('mpc.eps_abs', self.eps_abs)
+        _positive('mpc.eps_rel', self.eps_rel)
+        if int(self.max_iterations) < 1:
+            raise ParamsError('mpc.max_iterations must be >= 1')
+        if self.fallback not in MPC_FALLBACKS:
+            raise ParamsError(f'mpc.fallback must be one of {", ".join(MPC_FALLBACKS)}, '
+                              f'got {self.fallback!r}')
+
+    @property
+    def velocity_max(self) -> NDArray[np.float64]:
+        """Return the rate bounds per DOF (6,): m/s (x, y, z), rad/s (angles)."""
+        return np.concatenate([self.velocity_max_mps, self.angular_velocity_max_radps])
+
+    @property
+    def acceleration_max(self) -> NDArray[np.float64]:
+        """Return the acceleration bounds per DOF (6,): m/s^2, rad/s^2."""
+        return np.concatenate([self.acceleration_max_mps2,
+                               self.angular_acceleration_max_radps2])
 
 
 @dataclass(frozen=True)
@@ -409,6 +509,7 @@ class MotionCueingParams:
     input_hold: str = 'first_order'
     cueing: CueingParams = field(default_factory=CueingParams)
     classical: ClassicalWashoutParams | None = None
+    mpc: MPCParams | None = None
     inverse_kinematics: InverseKinematicsParams = field(
         default_factory=InverseKinematicsParams)
     source: str = field(default='<defaults>', compare=False)
@@ -649,6 +750,7 @@ def _build(flat: Mapping[str, Any], source: str) -> MotionCueingParams:
     limits = LimitsParams(**lim)
     cueing = CueingParams(**_sub(flat, 'cueing'))
     classical = ClassicalWashoutParams(**_sub(flat, 'classical'))
+    mpc = MPCParams(**_sub(flat, 'mpc'))
     c = _sub(flat, 'cases')
     names = list(c['names'])
     per_case = ('pulse_magnitude_mps2', 'command_stroke_m', 'pulse_channel')
@@ -669,7 +771,7 @@ def _build(flat: Mapping[str, Any], source: str) -> MotionCueingParams:
                               perception=perception,
                               rate_hz=flat['rate_hz'], gravity_mps2=flat['gravity_mps2'],
                               input_hold=flat['input_hold'], cueing=cueing,
-                              classical=classical,
+                              classical=classical, mpc=mpc,
                               inverse_kinematics=InverseKinematicsParams(
                                   **_sub(flat, 'inverse_kinematics')),
                               source=source)

@@ -34,6 +34,10 @@ input stamped at or before the last published stamp is rejected.
 
 Input messages with a non-finite or implausible value or a stamp that does not move
 forward are rejected and counted; extensions are always within the stroke.
+
+With ``cueing.algorithm: mpc`` the state also carries the model-predictive
+controller's mode (``mpc_mode``: mpc, settle, adaptive), its solver failures and the
+last solve (:meth:`motion_cueing.model.cueing.CueingPipeline.diagnostics`).
 """
 
 from __future__ import annotations
@@ -348,6 +352,7 @@ class CueingNode(Node):
                       settle_phase=self.settle_phase,
                       settle_duration_s=self.settle_duration_s,
                       algorithm=self.params.cueing.algorithm)
+        values.update(self.pipeline.diagnostics())  # mpc: mode, solver failures
         self._state_pub.publish(msgs.diagnostic_msg(t_ns, 'cueing', _LEVEL[self.state],
                                                     self.state, values))
 

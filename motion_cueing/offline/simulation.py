@@ -132,7 +132,8 @@ def run_samples(params: MotionCueingParams, time_s: ArrayLike, f_cg_body_mps2: A
     recorded as given; ``f_cg_body_mps2``, ``omega_body_radps`` (N, 3);
     ``omega_dot_body_radps2`` (N, 3) or None, a row with a NaN meaning "not
     measured" (backward difference), as the node does for a stale one. ``rate_hz``
-    is recorded (None: 1 / median dt). With ``compiled`` and an algorithm that has
+    is recorded (None: 1 / median dt) and is the nominal rate of the pipeline (the MPC's
+    control period is 1 / rate_hz). With ``compiled`` and an algorithm that has
     a kernel the whole loop runs compiled (:mod:`motion_cueing.model.cueing_kernels`),
     else step by step; the commands are the same as the step's to the last bit and
     the solved poses to round-off. ``f_pilot_body_mps2`` (N, 3): the airplane's specific
@@ -154,8 +155,9 @@ def run_samples(params: MotionCueingParams, time_s: ArrayLike, f_cg_body_mps2: A
         if omega_dot.shape != (n, 3):
             raise SimulationError(f'omega_dot must be (N, 3), got {omega_dot.shape}')
     has_wd = np.all(np.isfinite(omega_dot), axis=1)
-    pipeline = CueingPipeline(params, command_stroke_m=command_stroke_m, compiled=compiled)
     rate = float(rate_hz) if rate_hz is not None else 1.0 / float(np.median(dts))
+    pipeline = CueingPipeline(params, command_stroke_m=command_stroke_m, compiled=compiled,
+                              rate_hz=rate)
     if pipeline.compiled:
         rec = _run_compiled(pipeline, f_cg, omega, omega_dot, has_wd, dts)
     else:

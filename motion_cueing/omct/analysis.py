@@ -8,7 +8,8 @@ sine at a time at the pilot reference point (PRP) and measures what the simulato
 pilot gets: ten tests (:data:`OMCT_TESTS`) at the twelve frequencies 10^(k/5) rad/s,
 k = -5 .. 6. Here the system under test is the whole loop of
 :mod:`motion_cueing.offline.simulation`: input transform, scaling, washout (adaptive or
-classical), actuator extension transformation and clamp, actuator model (eq. 2-73)
+classical, or the model-predictive cueing), actuator extension transformation and
+clamp, actuator model (eq. 2-73)
 and the inverse transformation; the output is computed from the *achieved* platform
 pose (from the simulated actuator extensions), never from the command.
 
@@ -463,7 +464,8 @@ def run_omct(params: MotionCueingParams, algorithm: str = 'adaptive',
     """
     Run the OMCT; return ``{algorithm: {"<test>": {...}}}`` (the omct.json content).
 
-    ``algorithm``: 'adaptive', 'classical' or 'both'. ``tests``: test numbers 1 .. 10
+    ``algorithm``: 'adaptive', 'classical', 'mpc', 'both' (adaptive and classical) or
+    'all' (the three). ``tests``: test numbers 1 .. 10
     (default all). ``amplitude_scale`` multiplies every input amplitude.
     ``frequencies_radps``: default the twelve OMCT frequencies. ``workers``: processes
     for the offline closed loop. ``system``: a motion system to test instead of the
@@ -475,7 +477,8 @@ def run_omct(params: MotionCueingParams, algorithm: str = 'adaptive',
     force) also ``aircraft_gain`` (g: the aircraft's own response, the tilted gravity
     of its rotation at the PRP) and ``gain_relative_to_g`` (gain / g, 1 = a 1:1 cue).
     """
-    algorithms = list(CUEING_ALGORITHMS) if algorithm == 'both' else [algorithm]
+    algorithms = (['adaptive', 'classical'] if algorithm == 'both'
+                  else list(CUEING_ALGORITHMS) if algorithm == 'all' else [algorithm])
     selected = _parse_tests(tests)
     scale = float(amplitude_scale)
     if not (math.isfinite(scale) and scale > 0.0):

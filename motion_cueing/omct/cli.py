@@ -3,7 +3,7 @@
 """
 Console script ``motion_cueing_omct``: the Objective Motion Cueing Test (docs/omct.md).
 
-``motion_cueing_omct --out DIR [--config FILE] [--algorithm adaptive|classical|both]
+``motion_cueing_omct --out DIR [--config FILE] [--algorithm adaptive|classical|mpc|both|all]
 [--tests LIST] [--amplitude-scale X] [--through-nodes]`` writes DIR/omct.json,
 DIR/omct.csv, DIR/omct.png (the sheet) and DIR/omct_distortion.png. Bad arguments:
 one line on stderr, exit status 2.
@@ -45,9 +45,10 @@ def _parser() -> argparse.ArgumentParser:
                    help='output directory (created if missing)')
     p.add_argument('--config', metavar='FILE', type=Path, default=None,
                    help='ROS 2 parameters YAML (default: the packaged defaults)')
-    p.add_argument('--algorithm', choices=('adaptive', 'classical', 'both'),
-                   default=None, help='washout to test (default: cueing.algorithm of '
-                   'the config); both: one sheet with both')
+    p.add_argument('--algorithm', choices=('adaptive', 'classical', 'mpc', 'both', 'all'),
+                   default=None, help='cueing algorithm to test (default: cueing.algorithm '
+                   'of the config); both: adaptive and classical on one sheet; all: the '
+                   'three')
     p.add_argument('--tests', metavar='LIST', default=None,
                    help='comma-separated test numbers 1..10 (default: all)')
     p.add_argument('--amplitude-scale', metavar='X', type=float, default=1.0,

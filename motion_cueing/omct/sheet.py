@@ -8,7 +8,8 @@ from pathlib import Path
 from typing import Any, Mapping
 
 _STYLE = {'adaptive': dict(color='tab:blue', marker='o'),
-          'classical': dict(color='tab:red', marker='s')}
+          'classical': dict(color='tab:red', marker='s'),
+          'mpc': dict(color='tab:green', marker='^')}
 _MARKERS = ('o', 's', '^', 'v', 'D')
 
 

@@ -63,7 +63,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--set', metavar='KEY=VALUE', action='append', default=[],
                    help='override one parameter of the starting configuration (repeatable), '
                         'e.g. --set cases.command_stroke_m=[0.0,0.0,0.0]')
-    p.add_argument('--algorithm', choices=('adaptive', 'classical'), default=None,
+    p.add_argument('--algorithm', choices=('adaptive', 'classical', 'mpc'), default=None,
                    help='cueing algorithm to tune (default: the one in the config)')
     p.add_argument('--parameters', metavar='SPEC', type=Path, default=None,
                    help='YAML file {parameters: {key or key[i]: [lower, upper]}} '

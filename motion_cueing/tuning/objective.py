@@ -376,12 +376,15 @@ def _param(key: str, lo_factor: float, hi_factor: float, flat: Mapping[str, Any]
 def default_spec(algorithm: str, flat: Mapping[str, Any]) -> tuple[TunedParameter, ...]:
     """Return the parameters tuned when no spec is given: scaling, main washout ones.
 
-    Both: the specific-force scale factors (0.2 .. 1.0). Adaptive (seed Table 2.1):
-    per channel the adaptation rate of the main gain and the washout filter's damping
-    and stiffness terms; classical: the translational high-pass natural frequencies and
-    dampings, the tilt low-pass and rotational high-pass natural frequencies (the tilt
-    rate limit stays: it is a perception threshold). Each between 0.25x and 4x its
-    value in the starting configuration.
+    The filters: the specific-force scale factors (0.2 .. 1.0). Adaptive (seed Table
+    2.1): per channel the adaptation rate of the main gain and the washout filter's
+    damping and stiffness terms; classical: the translational high-pass natural
+    frequencies and dampings, the tilt low-pass and rotational high-pass natural
+    frequencies (the tilt rate limit stays: it is a perception threshold). MPC: the six
+    perceived-error weights, the position weights of x, y, z, roll and pitch, and the
+    decay times of the predicted input (no scaling; the bounds stay: they are the
+    platform's and the perception threshold). Each between 0.25x and 4x its value in
+    the starting configuration.
     """
     out = [TunedParameter('scaling.scale', i, 0.2, 1.0) for i in range(3)]
     if algorithm == 'adaptive':
@@ -399,6 +402,12 @@ def default_spec(algorithm: str, flat: Mapping[str, Any]) -> tuple[TunedParamete
                        ('classical.rotation_hp_natural_frequency_radps', 3)):
             out.extend(_param(key, 0.25, 4.0, flat, i) for i in range(n))
         return tuple(out)
+    if algorithm == 'mpc':  # no scaling: the constraints keep the workspace
+        mpc = [_param('mpc.perceived_weight', 0.25, 4.0, flat, i) for i in range(6)]
+        mpc += [_param('mpc.position_weight', 0.25, 4.0, flat, i) for i in range(5)]
+        mpc += [_param(key, 0.25, 4.0, flat)
+                for key in ('mpc.force_decay_s', 'mpc.rate_decay_s')]
+        return tuple(mpc)
     raise ScenarioError(f'no default parameter set for algorithm {algorithm!r}; '
                         'give one with --parameters')
 
