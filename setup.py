@@ -21,7 +21,7 @@ setup(
     ],
     package_data={'motion_cueing.flight': ['scenarios/*.yaml']},
     install_requires=['setuptools', 'numpy', 'numba', 'rosbags', 'matplotlib', 'PyYAML',
-                      'scipy'],
+                      'scipy', 'osqp'],
     extras_require={'flight': ['jsbsim']},
     zip_safe=True,
     maintainer='motion_cueing maintainers',
