@@ -271,6 +271,9 @@ class MPCCueing:
         air_rate = (w[3:5] / pb.mpc.reference_scale)[None, :] * pb.rate_decay[:, None]
         v_lo[:, 3:5] = np.maximum(v_lo[:, 3:5], air_rate - pb.tilt_rate_max)
         v_hi[:, 3:5] = np.minimum(v_hi[:, 3:5], air_rate + pb.tilt_rate_max)
+        # An airplane rotating faster than the rate bound plus the threshold: the rate
+        # bound wins (the rotation is then cued at the bound, and felt short).
+        v_lo = np.minimum(v_lo, v_hi)
         reach = pb.acceleration_max[None, :] * pb.t_ends[:, None]
         v_hi = np.maximum(v_hi, v0[None, :] - reach)
         v_lo = np.minimum(v_lo, v0[None, :] + reach)
@@ -305,7 +308,15 @@ class MPCCueing:
             self.plan = shifted
             self.failure_streak += 1
             self.failures += 1
-        u0 = np.array(self.plan[::nb])  # the first block's acceleration of every DOF
+        # The first block's acceleration of every DOF, clipped onto the first block
+        # end's rate bounds and the box: OSQP meets its constraints only to its
+        # tolerance, the applied move meets them exactly (the guard above makes the
+        # interval non-empty).
+        t_first = pb.t_ends[0]
+        u_lo = np.maximum(-pb.acceleration_max, (v_lo[0] - v0) / t_first)
+        u_hi = np.minimum(pb.acceleration_max, (v_hi[0] - v0) / t_first)
+        u0 = np.minimum(np.maximum(self.plan[::nb], u_lo), np.maximum(u_lo, u_hi))
+        self.plan[::nb] = u0
         d0 = np.zeros(6)
         if pb.mpc.nonlinear_correction:
             kin0 = (pb.kx @ self.x + pb.ku @ u0)[None, :]

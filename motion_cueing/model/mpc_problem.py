@@ -335,7 +335,9 @@ class CondensedProblem:
                 if k < n_steps:
                     shift[b, block_of[k]] += 1.0 / steps[b]
         self.shift = shift
-        self.rate_decay = (np.exp(-self.t_ends / m.rate_decay_s) if math.isfinite(
+        # The airplane's rates at the block ends for the tilt-rate bound: measured at
+        # the first block end (the new sample's time), decaying from there.
+        self.rate_decay = (np.exp(-(self.t_ends - h) / m.rate_decay_s) if math.isfinite(
             m.rate_decay_s) else np.ones(nb))
 
     def discretise(self, dt_s: float) -> Discretised:

@@ -77,9 +77,12 @@ def _stamps(n):
     return T0_NS + np.round(np.arange(n) / RATE_HZ * 1e9).astype(np.int64)
 
 
-@pytest.mark.parametrize('algorithm', ['adaptive', 'classical'])
+# mpc: with its default mpc.time_budget_s 0 (no wall-clock limit, only the iteration
+# cap) OSQP's answer does not depend on the machine's load, so it is bit for bit too.
+@pytest.mark.parametrize('algorithm', ['adaptive', 'classical', 'mpc'])
 def test_node_equals_offline_simulation_bit_for_bit(rig_factory, algorithm):
     rig = rig_factory(rate_hz=RATE_HZ, **{'cueing.algorithm': algorithm})
+    assert rig.cueing.params.mpc.time_budget_s == 0.0
     assert rig.cueing.params.cueing.algorithm == algorithm
     params = rig.cueing.params
     g = params.gravity_mps2
@@ -103,6 +106,10 @@ def test_node_equals_offline_simulation_bit_for_bit(rig_factory, algorithm):
     assert np.max(np.abs(offline.pose_command[:, 0])) > 0.05  # the signal really moved it
     assert rig.cueing.counters['rejected_messages'] == 0
     assert rig.last_state()[1]['algorithm'] == algorithm
+    if algorithm == 'mpc':  # the controller's state is on the diagnostics
+        assert spin_until(rig.executor, lambda: rig.last_state()[1].get('mpc_steps') == str(n))
+        values = rig.last_state()[1]
+        assert values['mpc_mode'] == 'mpc' and values['mpc_failures'] == '0'
 
 
 def test_bad_input_rejected_counted_and_node_keeps_running(rig_factory):
