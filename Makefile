@@ -4,6 +4,7 @@
 #   make test   - the whole test suite
 #   make bench  - speed and memory benchmarks, figures and JSON in out/bench/
 #   make scenarios - every JSBSim flight scenario through the simulator, a report each
+#   make compare - the three cueing algorithms compared (docs/mpc.md)
 SHELL := /bin/bash
 .DEFAULT_GOAL := demo
 
@@ -51,12 +52,18 @@ scenarios: $(STAMP)
 	@mkdir -p $(OUT)/scenarios $(ROS_LOG_DIR)
 	$(PY) -m motion_cueing.flight.run_scenarios --out $(OUT)/scenarios
 
-# The full OMCT sheet (10 tests x 12 frequencies) of both algorithms, offline core.
+# The full OMCT sheet (10 tests x 12 frequencies) of the three algorithms, offline core.
 omct: $(STAMP)
 	@mkdir -p $(OUT)/omct
-	$(VENV)/bin/motion_cueing_omct --out $(OUT)/omct --algorithm both
+	$(VENV)/bin/motion_cueing_omct --out $(OUT)/omct --algorithm all
+
+# Adaptive, classical and MPC cueing compared on the maneuvers the MPC was not designed
+# on, with the packaged parameters and after tuning (docs/mpc.md; about an hour).
+compare: $(STAMP)
+	@mkdir -p $(OUT)/comparison $(ROS_LOG_DIR)
+	$(PY) -m bench.algorithm_comparison --out $(OUT)/comparison
 
 clean:
 	rm -rf $(OUT)
 
-.PHONY: venv demo test bench scenarios omct clean
+.PHONY: venv demo test bench scenarios omct compare clean

@@ -21,7 +21,7 @@ the step-by-step loop to the last bit, poses to round-off.
 from __future__ import annotations
 
 import csv
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 from pathlib import Path
 from typing import Any
@@ -89,6 +89,10 @@ class SimulationResult:
     #: is the specific force felt).
     f_pilot: FloatArray | None = None
     tilt_rate: FloatArray | None = None
+    #: The algorithm's own counters at the end of the run
+    #: (:meth:`CueingPipeline.diagnostics`: the MPC's mode and solver failures; {} for
+    #: the filters).
+    cueing_diagnostics: dict[str, Any] = field(default_factory=dict)
 
 
 def run_signal(params: MotionCueingParams, signal: SignalSource, rate_hz: float,
@@ -165,7 +169,8 @@ def run_samples(params: MotionCueingParams, time_s: ArrayLike, f_cg_body_mps2: A
     f_pilot = (np.array(f_cg) if f_pilot_body_mps2 is None
                else np.asarray(f_pilot_body_mps2, dtype=np.float64).reshape(n, 3))
     return SimulationResult(name=name, rate_hz=rate, command_stroke_m=pipeline.command_stroke_m,
-                            time_s=t, f_cg=f_cg, omega_body=omega, f_pilot=f_pilot, **rec)
+                            time_s=t, f_cg=f_cg, omega_body=omega, f_pilot=f_pilot,
+                            cueing_diagnostics=pipeline.diagnostics(), **rec)
 
 
 def _run_steps(pipeline: CueingPipeline, f_cg: FloatArray, omega: FloatArray,
