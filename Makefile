@@ -61,7 +61,7 @@ omct: $(STAMP)
 # on, with the packaged parameters and after tuning (docs/mpc.md; about an hour).
 compare: $(STAMP)
 	@mkdir -p $(OUT)/comparison $(ROS_LOG_DIR)
-	$(PY) -m bench.algorithm_comparison --out $(OUT)/comparison
+	$(PY) -m bench.algorithm_comparison --out $(OUT)/comparison --variants
 
 clean:
 	rm -rf $(OUT)

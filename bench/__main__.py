@@ -3,7 +3,7 @@
 """Run every benchmark and write its JSON and figures into one directory.
 
 Usage: python -m bench --out out/bench [--only NAME,...]
-(names: limits, report, cueing, input_hold, tuning, nodes, monitor)
+(names: limits, report, cueing, input_hold, tuning, nodes, monitor, mpc)
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import sys
 import time
 import traceback
 
-BENCHMARKS = ('limits', 'report', 'cueing', 'input_hold', 'tuning', 'nodes', 'monitor')
+BENCHMARKS = ('limits', 'report', 'cueing', 'input_hold', 'tuning', 'nodes', 'monitor', 'mpc')
 
 
 def main(argv: list[str] | None = None) -> int:

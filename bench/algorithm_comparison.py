@@ -4,8 +4,8 @@
 The three cueing algorithms compared on inputs the MPC was not designed on (issue 23).
 
 ``python -m bench.algorithm_comparison --out DIR [--budget N] [--workers N]
-[--figure-scenario NAME] [--scenarios LIST] [--no-tuning] [--no-recorded]``
-(``make compare``) writes
+[--figure-scenario NAME] [--scenarios LIST] [--no-tuning] [--no-recorded]
+[--variants]`` (``make compare``) writes
 
 - DIR/comparison.json and DIR/comparison.md: per scenario and algorithm (adaptive,
   classical, mpc), each with the packaged defaults and after tuning: the perceived
@@ -18,6 +18,8 @@ The three cueing algorithms compared on inputs the MPC was not designed on (issu
 - DIR/tune_<algorithm>/: ``motion_cueing_tune`` of each algorithm on the design
   scenarios (1A, b737_takeoff) with the same budget and seed (its default parameter
   spec, no OMCT, no figures);
+- with ``--variants``: the MPC's design variants (held or decaying input, reference
+  scale, horizon, blocks, weights, model terms) on the design scenarios;
 - DIR/comparison_perceived.png and DIR/comparison_workspace.png: one held-out
   maneuver (``--figure-scenario``), the three algorithms' perceived signals against
   the airplane pilot's, and their workspace use.
@@ -39,6 +41,7 @@ import json
 import math
 import os
 from pathlib import Path
+import shutil
 import subprocess
 import sys
 import time
@@ -54,6 +57,19 @@ HELD_OUT = ('b737_v1_cut', 'b737_go_around', 'b737_steady_turn', 'b737_turbulenc
 RECORDED_RATE_HZ = 60.0
 GOAL_FRACTION = 0.9  # the MPC's perceived error at most 90 % of the better filter's
 SETTINGS = ('default', 'tuned')
+#: Design variants of the MPC (``--variants``), flown on the design scenarios.
+VARIANTS = {
+    'packaged': {},
+    'specific force held (force_decay_s .inf)': {'mpc.force_decay_s': math.inf},
+    'rates held (rate_decay_s .inf)': {'mpc.rate_decay_s': math.inf},
+    'reference scaled 0.5 (the filters\' scale)': {'mpc.reference_scale': 0.5},
+    'horizon 3 s': {'mpc.horizon_s': 3.0},
+    'horizon 1.5 s': {'mpc.horizon_s': 1.5},
+    '8 blocks': {'mpc.blocks': 8},
+    'uniform perceived weights': {'mpc.perceived_weight': [1.0] * 6},
+    'no nonlinear correction': {'mpc.nonlinear_correction': False},
+    'no actuator lag in the model': {'mpc.actuator_lag': False},
+}
 
 _RECORDED_SCENARIO = """\
 # Written by bench/algorithm_comparison.py: a cruise in severe turbulence (another seed
@@ -91,15 +107,18 @@ def record_input(out: Path) -> Path:
     params = out / 'rate_60hz.yaml'
     params.write_text(f'/**:\n  ros__parameters:\n    rate_hz: {RECORDED_RATE_HZ}\n')
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    with domain_id() as did:
-        env['ROS_DOMAIN_ID'] = str(did)
-        proc = subprocess.run([sys.executable, '-m', 'motion_cueing.nodes.sim',
-                               '--scenario-file', str(scenario), '--params-file', str(params),
-                               '--out', str(bag), '--time-scale', '2'],
-                              env=env, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeError(f'motion_cueing_sim failed: {proc.stderr.strip()[-400:]}')
-    return bag
+    for _attempt in range(2):  # a loaded machine can make the simulator miss an answer
+        shutil.rmtree(bag, ignore_errors=True)
+        with domain_id() as did:
+            env['ROS_DOMAIN_ID'] = str(did)
+            proc = subprocess.run([sys.executable, '-m', 'motion_cueing.nodes.sim',
+                                   '--scenario-file', str(scenario), '--params-file',
+                                   str(params), '--out', str(bag)],
+                                  env=env, capture_output=True, text=True)
+        if proc.returncode == 0:
+            return bag
+    shutil.rmtree(bag, ignore_errors=True)
+    raise RuntimeError(f'motion_cueing_sim failed: {proc.stderr.strip()[-300:]}')
 
 
 def scenario_inputs(names: Sequence[str], recorded: Path | None) -> dict[str, Any]:
@@ -230,6 +249,16 @@ def markdown(report: dict[str, Any]) -> str:
                 if not sc['design'] and setting in sc['goals']]
         lines += ['', f'Held-out scenarios meeting the goal: '
                   f'{sum(g["goal_met"] for g in held)} of {len(held)}.', '']
+    if report.get('variants'):
+        lines += ['## MPC design variants (design scenarios)', '',
+                  '| variant | ' + ' | '.join(DESIGN) + ' | clamped | failures |',
+                  '|---|' + '---|' * (len(DESIGN) + 2)]
+        for label, per in report['variants'].items():
+            cells = [f'{per[n]["perceived_error"]:.3f}' if n in per else '-' for n in DESIGN]
+            lines.append(f'| {label} | ' + ' | '.join(cells) + ' | '
+                         + str(sum(r['clamped_samples'] for r in per.values())) + ' | '
+                         + str(sum(r['mpc_failures'] or 0 for r in per.values())) + ' |')
+        lines.append('')
     lines += ['## Tuning (same budget and seed, design scenarios)', '',
               '| algorithm | objective before | after | evaluations | wall s |',
               '|---|---|---|---|---|']
@@ -315,6 +344,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--figure-scenario', default='b737_go_around')
     parser.add_argument('--no-tuning', action='store_true')
     parser.add_argument('--no-recorded', action='store_true')
+    parser.add_argument('--variants', action='store_true',
+                        help='also fly the MPC design variants on the design scenarios')
     parser.add_argument('--scenarios', default=','.join(DESIGN + HELD_OUT),
                         help='comma-separated subset (default: the design and held-out '
                              'maneuvers)')
@@ -343,10 +374,19 @@ def main(argv: list[str] | None = None) -> int:
             jobs.append((name, alg, 'default', {}, scenario))
             if alg in tuning:
                 jobs.append((name, alg, 'tuned', tuning[alg]['overrides'], scenario))
+    n_main = len(jobs)
+    if args.variants:
+        for label, over in VARIANTS.items():
+            for name in DESIGN:
+                if name in inputs:
+                    jobs.append((name, 'mpc', label, over, inputs[name]))
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
         done = list(pool.map(evaluate, jobs))
+    variants: dict[str, Any] = {}
+    for row in done[n_main:]:
+        variants.setdefault(row['setting'], {})[row['scenario']] = row
     scenarios: dict[str, Any] = {}
-    for row in done:
+    for row in done[:n_main]:
         sc = scenarios.setdefault(row['scenario'], {
             'design': row['scenario'] in DESIGN,
             'rate_hz': float(inputs[row['scenario']].rate_hz),
@@ -362,7 +402,7 @@ def main(argv: list[str] | None = None) -> int:
         'held_out_scenarios': [n for n in inputs if n not in DESIGN],
         'tuning': {a: {k: v for k, v in t.items() if k != 'overrides'}
                    for a, t in tuning.items()},
-        'scenarios': scenarios, 'figures': figs, 'notes': notes,
+        'scenarios': scenarios, 'variants': variants, 'figures': figs, 'notes': notes,
         'load_average_start': load0, 'load_average_end': round(os.getloadavg()[0], 2),
         'wall_s': time.monotonic() - start}
     (out / 'comparison.json').write_text(json.dumps(report, indent=1, default=float) + '\n')

@@ -71,7 +71,13 @@ class NoAnswer(RuntimeError):
 
 
 def _drive(domain_id: int, duration_s: float, env: dict[str, str], log_path: Path,
-           kind: str = 'cueing') -> dict[str, Any]:
+           kind: str = 'cueing', *, rate_hz: float = RATE_HZ,
+           command: list[str] | None = None) -> dict[str, Any]:
+    """Feed a node process input at ``rate_hz`` for ``duration_s``; return what came back.
+
+    ``command``: the node's command line after the interpreter (default
+    ``NODE_COMMANDS[kind]``).
+    """
     import rclpy
     from rclpy.node import Node
     from diagnostic_msgs.msg import DiagnosticArray
@@ -82,7 +88,7 @@ def _drive(domain_id: int, duration_s: float, env: dict[str, str], log_path: Pat
                                             IMU_TOPIC, make_executor, stream_qos)
 
     log = log_path.open('a')
-    proc = subprocess.Popen([sys.executable, *NODE_COMMANDS[kind]], env=env,
+    proc = subprocess.Popen([sys.executable, *(command or NODE_COMMANDS[kind])], env=env,
                             stdout=log, stderr=subprocess.STDOUT)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain_id)
@@ -126,10 +132,10 @@ def _drive(domain_id: int, duration_s: float, env: dict[str, str], log_path: Pat
         if now - state['last_tick'] > 0.02:  # this (measuring) process was stalled
             state['driver_gaps'] += 1
         state['last_tick'] = now
-        due = int((now - state['t0']) * RATE_HZ) + 1
+        due = int((now - state['t0']) * rate_hz) + 1
         while state['k'] < due:
             k = state['k']
-            t = k / RATE_HZ
+            t = k / rate_hz
             t_ns = clock.now().nanoseconds
             if t_ns in sent:
                 t_ns += 1
@@ -139,7 +145,7 @@ def _drive(domain_id: int, duration_s: float, env: dict[str, str], log_path: Pat
             sent[t_ns] = None
             state['k'] += 1
 
-    node.create_timer(1.0 / RATE_HZ, on_timer)
+    node.create_timer(1.0 / rate_hz, on_timer)
     try:
         end = time.monotonic() + 60.0
         while not (pub.get_subscription_count() >= 1 and node.count_publishers(
@@ -188,8 +194,8 @@ def _drive(domain_id: int, duration_s: float, env: dict[str, str], log_path: Pat
     # Fraction answered per second of the segment: losses at the start, in bursts, ...
     order = np.array(list(sent), dtype=np.int64)
     got = np.array([t in received for t in sent], dtype=bool)
-    per_s = [round(float(np.mean(got[i:i + int(RATE_HZ)])), 3)
-             for i in range(0, order.size - int(RATE_HZ) + 1, int(RATE_HZ))]
+    per_s = [round(float(np.mean(got[i:i + int(rate_hz)])), 3)
+             for i in range(0, order.size - int(rate_hz) + 1, int(rate_hz))]
     return {'n_sent': n_sent, 'elapsed_s': elapsed,
             'n_received': len(received & set(sent)), 'latency_ms': lat_ms,
             'cpu_percent': 100.0 * (cpu1 - cpu0) / (wall1 - wall0),

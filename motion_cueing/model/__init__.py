@@ -4,5 +4,6 @@
 
 Parameters, input transform, scaling, the adaptive and classical washouts, ABM2
 integration, kinematics (2-67 .. 2-72, 3-1 .. 3-14), actuator model, the cueing step
-(numpy reference and compiled kernels), the bounded settle and the command guard.
+(numpy reference and compiled kernels), the bounded settle and the command guard; the
+model-predictive cueing with the linear vestibular models (4.1) it predicts with.
 """
