@@ -42,6 +42,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+import signal
 import time
 from typing import Any
 
@@ -57,8 +58,9 @@ from motion_cueing.model.params import MotionCueingParams
 FloatArray = NDArray[np.float64]
 _Hold = tuple[FloatArray, FloatArray, FloatArray]  # (Phi, G0, G1) of a first-order hold
 
-#: OSQP status values (osqp 1.x ``info.status_val``).
-SOLVED, SOLVED_INACCURATE = 1, 2
+#: OSQP status values (osqp 1.x ``info.status_val``); SOLVER_ERROR: OSQP raised.
+SOLVED, SOLVED_INACCURATE, INTERRUPTED = 1, 2, 10
+SOLVER_ERROR = -100
 #: OSQP settings that are not parameters: adaptive rho at a fixed iteration interval
 #: (OSQP's default, interval 0, adapts by measured time: not reproducible), termination
 #: checked every 5 iterations, no polishing.
@@ -68,6 +70,17 @@ CHECK_TERMINATION = 5
 NO_TIME_LIMIT_S = 1e10
 #: Cached discretisations of steps that are not a whole control period.
 _CACHE_SIZE = 64
+
+
+def _pass_on_interrupt(status: int) -> None:
+    """Raise a SIGINT again that OSQP caught during its solve.
+
+    OSQP handles a SIGINT that arrives while it iterates (it stops, prints "Solver
+    interrupted" and returns the status "interrupted"), so the process's own handler
+    (the shared Ctrl-C handling of the console scripts) would never see that Ctrl-C.
+    """
+    if status == INTERRUPTED:
+        signal.raise_signal(signal.SIGINT)
 
 
 @dataclass(frozen=True)
@@ -287,19 +300,24 @@ class MPCCueing:
         lo[r:r + 6 * nb] = (-pb.stroke_m - const).ravel()
         self._ax[pb.leg_data] = self._jac[pb.leg_j, pb.leg_i, pb.leg_d] * pb.leg_theta
         t0 = time.perf_counter()
-        self.solver.update(q=q, l=lo, u=hi, Ax=self._ax)
-        if self._duals is None:
-            self.solver.warm_start(x=shifted)
-        else:
-            self.solver.warm_start(x=shifted, y=self._duals)
-        res = self.solver.solve(raise_error=False)
+        try:
+            self.solver.update(q=q, l=lo, u=hi, Ax=self._ax)
+            if self._duals is None:
+                self.solver.warm_start(x=shifted)
+            else:
+                self.solver.warm_start(x=shifted, y=self._duals)
+            res = self.solver.solve(raise_error=False)
+            status, iterations = int(res.info.status_val), int(res.info.iter)
+            _pass_on_interrupt(status)
+            solved = ((status == SOLVED or (status == SOLVED_INACCURATE
+                                            and res.info.prim_res <= self._accept_res))
+                      and bool(np.all(np.isfinite(res.x)))
+                      and bool(np.all(np.isfinite(res.y))))
+        except (ValueError, RuntimeError):  # the solver refused the data: a failure too
+            status, iterations, solved = SOLVER_ERROR, 0, False
         self.last_solve_s = time.perf_counter() - t0
-        status = int(res.info.status_val)
-        solved = ((status == SOLVED or (status == SOLVED_INACCURATE
-                                        and res.info.prim_res <= self._accept_res))
-                  and bool(np.all(np.isfinite(res.x))) and bool(np.all(np.isfinite(res.y))))
         self.steps += 1
-        self.last_status, self.last_iterations = status, int(res.info.iter)
+        self.last_status, self.last_iterations = status, iterations
         if solved:
             self.plan = np.array(res.x[:nu])
             self._duals = np.array(res.y)
@@ -325,7 +343,7 @@ class MPCCueing:
         self.x = plant.phi @ self.x + plant.gu @ u0 + plant.gd @ d0
         self.u_prev = u0
         return MPCStep(pose=self.x[C].copy(), rate=self.x[CV].copy(), acceleration=u0,
-                       solved=solved, status=status, iterations=self.last_iterations)
+                       solved=solved, status=status, iterations=iterations)
 
     def diagnostics(self) -> dict[str, Any]:
         """Return the counters and the last solve (for motion/diagnostics/cueing_state)."""

@@ -151,6 +151,7 @@ class _FailingSolver:
 
     def __init__(self, solver, fail):
         self.solver, self.fail, self.calls = solver, fail, 0
+        self.status = 7  # OSQP_MAX_ITER_REACHED
 
     def update(self, **kw):
         self.solver.update(**kw)
@@ -162,7 +163,7 @@ class _FailingSolver:
         res = self.solver.solve(raise_error=False)
         self.calls += 1
         if self.calls in self.fail:
-            info = dataclasses.replace(_Info(), iter=res.info.iter)
+            info = dataclasses.replace(_Info(), iter=res.info.iter, status_val=self.status)
             return type(res)(x=res.x * np.nan, y=res.y, info=info)
         return res
 
@@ -212,6 +213,27 @@ def test_a_failed_solve_follows_the_previous_plan_shifted():
     assert mpc.failures == len(fail) and mpc.failure_streak == 0 and pipe.mode == 'mpc'
     d = pipe.diagnostics()
     assert d['mpc_failures'] == 6 and d['mpc_fallbacks'] == 0 and d['mpc_mode'] == 'mpc'
+
+
+def test_a_ctrl_c_that_osqp_caught_reaches_the_process_handler():
+    """OSQP stops on a SIGINT during its solve (status 10): the handler must still see it."""
+    import signal
+
+    pipe = CueingPipeline(_mpc_params(), rate_hz=15.0)
+    solver = _FailingSolver(pipe.mpc.solver, {2})
+    solver.status = 10  # OSQP_SIGINT
+    pipe.mpc.solver = solver
+    seen = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: seen.append(signum))
+    try:
+        f, w = _pulse(3, 15.0)
+        pipe.step(f[0], w[0], 1 / 15)
+        assert seen == []
+        pipe.step(f[1], w[1], 1 / 15)
+        assert seen == [signal.SIGINT]
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert pipe.mpc.failures == 1  # and the step itself followed the shifted plan
 
 
 @pytest.mark.parametrize('fallback', ['settle', 'adaptive'])
