@@ -33,7 +33,9 @@ a row :attr:`MPCCueing.fallback_due` tells the pipeline to fall back
 Input: the airplane pilot's specific force (body FRD, m/s^2) and body rates (rad/s).
 Steps longer than 1.5 control periods are split into whole periods (input interpolated
 or held as ``input_hold`` says); a step that is not a whole period drives the internal
-model over its real length (the matrices of that length are computed once and cached).
+model over its real length (the matrices of that length are computed once and cached);
+a step shorter than half a period (input arriving in a burst) solves no QP: the move
+applied last goes on over it.
 Deterministic: without a time budget the same inputs give the same commands to the
 last bit.
 """
@@ -61,6 +63,8 @@ _Hold = tuple[FloatArray, FloatArray, FloatArray]  # (Phi, G0, G1) of a first-or
 #: OSQP status values (osqp 1.x ``info.status_val``); SOLVER_ERROR: OSQP raised.
 SOLVED, SOLVED_INACCURATE, INTERRUPTED = 1, 2, 10
 SOLVER_ERROR = -100
+#: Status of a step shorter than half a control period: no QP, the move goes on.
+HELD = 0
 #: OSQP settings that are not parameters: adaptive rho at a fixed iteration interval
 #: (OSQP's default, interval 0, adapts by measured time: not reproducible), termination
 #: checked every 5 iterations, no polishing.
@@ -140,6 +144,7 @@ class MPCCueing:
         self._v_max = np.tile(pb.velocity_max, (nb, 1))
         self.failures = 0
         self.steps = 0
+        self.held_steps = 0
         self.last_iterations = 0
         self.last_status = 0
         self.last_solve_s = 0.0
@@ -240,6 +245,8 @@ class MPCCueing:
         w = np.concatenate([np.asarray(f_pilot_body_mps2, dtype=np.float64).reshape(3),
                             np.asarray(omega_body_radps, dtype=np.float64).reshape(3)])
         w = (w - self._rest) * self.problem.mpc.reference_scale
+        if self._w_last is not None and dt_s < 0.5 * self.h:
+            return self._hold_step(w, dt_s)
         n_sub = max(1, int(round(dt_s / self.h))) if dt_s > 1.5 * self.h else 1
         w_from = w if self._w_last is None else self._w_last
         out: MPCStep | None = None
@@ -248,6 +255,33 @@ class MPCCueing:
             out = self._control_step(wj, dt_s / n_sub)
         assert out is not None
         return out
+
+    def _hold_step(self, w: FloatArray, dt_s: float) -> MPCStep:
+        """Follow the current move over a step much shorter than the control period.
+
+        Input that arrives in bursts (a publisher catching up after a stall: steps of
+        microseconds) is not planned again: the internal model and the airplane pilot
+        advance along the move applied last.
+        """
+        plant, (a_phi, a_g0, a_g1) = self._discretised(dt_s)
+        assert self._air is not None and self._w_last is not None
+        self._air = a_phi @ self._air + a_g0 @ self._w_last + a_g1 @ w
+        self._w_last = w
+        self._advance(plant, self.u_prev)
+        self.held_steps += 1
+        return MPCStep(pose=self.x[C].copy(), rate=self.x[CV].copy(),
+                       acceleration=self.u_prev.copy(), solved=True, status=HELD,
+                       iterations=0)
+
+    def _advance(self, plant: Discretised, u0: FloatArray) -> None:
+        """Drive the internal model over one step with the acceleration ``u0`` (6,)."""
+        pb = self.problem
+        d0 = np.zeros(6)
+        if pb.mpc.nonlinear_correction:
+            kin0 = (pb.kx @ self.x + pb.ku @ u0)[None, :]
+            lz.signal_correction(kin0, self._head, pb.g, pb.linear, self._corr0)
+            d0 = self._corr0[0]
+        self.x = plant.phi @ self.x + plant.gu @ u0 + plant.gd @ d0
 
     def _control_step(self, w: FloatArray, dt_s: float) -> MPCStep:
         """One QP and one step of the internal model, input deviation ``w`` (6,)."""
@@ -335,19 +369,15 @@ class MPCCueing:
         u_hi = np.minimum(pb.acceleration_max, (v_hi[0] - v0) / t_first)
         u0 = np.minimum(np.maximum(self.plan[::nb], u_lo), np.maximum(u_lo, u_hi))
         self.plan[::nb] = u0
-        d0 = np.zeros(6)
-        if pb.mpc.nonlinear_correction:
-            kin0 = (pb.kx @ self.x + pb.ku @ u0)[None, :]
-            lz.signal_correction(kin0, self._head, pb.g, pb.linear, self._corr0)
-            d0 = self._corr0[0]
-        self.x = plant.phi @ self.x + plant.gu @ u0 + plant.gd @ d0
+        self._advance(plant, u0)
         self.u_prev = u0
         return MPCStep(pose=self.x[C].copy(), rate=self.x[CV].copy(), acceleration=u0,
                        solved=solved, status=status, iterations=iterations)
 
     def diagnostics(self) -> dict[str, Any]:
         """Return the counters and the last solve (for motion/diagnostics/cueing_state)."""
-        return {'mpc_steps': self.steps, 'mpc_failures': self.failures,
+        return {'mpc_steps': self.steps, 'mpc_held_steps': self.held_steps,
+                'mpc_failures': self.failures,
                 'mpc_failure_streak': self.failure_streak,
                 'mpc_last_iterations': self.last_iterations,
                 'mpc_last_status': self.last_status,

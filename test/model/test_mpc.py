@@ -297,4 +297,14 @@ def test_uneven_and_long_steps_are_taken_in_whole_periods():
     for k in range(60):  # jittered steps: the internal model runs over the real length
         out = odd.step(f[k], w[k], (1.0 + 0.2 * np.sin(k)) / rate)
         assert np.all(np.isfinite(out.pose_command))
-    assert len(odd.mpc._cache) > 1
+    assert len(odd.mpc._cache) > 1 and odd.mpc.failures == 0
+    # A burst (a publisher catching up: steps of 50 us) plans nothing, the move goes on.
+    before = odd.mpc.steps, odd.mpc.command_pose, odd.mpc.command_rate, odd.mpc.u_prev.copy()
+    for _ in range(4):
+        odd.step(f[-1], w[-1], 5e-5)
+    assert odd.mpc.steps == before[0] and odd.mpc.held_steps == 4
+    np.testing.assert_allclose(odd.mpc.command_rate, before[2] + 2e-4 * before[3], atol=1e-12)
+    np.testing.assert_allclose(odd.mpc.command_pose, before[1] + 2e-4 * before[2]
+                               + 0.5 * (2e-4) ** 2 * before[3], atol=1e-12)
+    odd.step(f[-1], w[-1], 1.0 / rate)
+    assert odd.mpc.steps == before[0] + 1 and odd.mpc.failures == 0
