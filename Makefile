@@ -4,6 +4,7 @@
 #   make test   - the whole test suite
 #   make bench  - speed and memory benchmarks, figures and JSON in out/bench/
 #   make scenarios - every JSBSim flight scenario through the simulator, a report each
+#   make flightgear - the real FlightGear through flight_bridge_node (needs fgfs)
 #   make compare - the three cueing algorithms compared (docs/mpc.md)
 SHELL := /bin/bash
 .DEFAULT_GOAL := demo
@@ -63,7 +64,13 @@ compare: $(STAMP)
 	@mkdir -p $(OUT)/comparison $(ROS_LOG_DIR)
 	$(PY) -m bench.algorithm_comparison --out $(OUT)/comparison --variants
 
+# The real FlightGear (fgfs on PATH or in /usr/games) into two flight_bridge_node processes,
+# native and generic outputs compared; skips without fgfs. Not part of make test (minutes).
+flightgear: $(STAMP)
+	@mkdir -p $(OUT) $(ROS_LOG_DIR)
+	MOTION_CUEING_FLIGHTGEAR=1 $(PY) -m pytest -q -s test/nodes/test_flightgear_real.py
+
 clean:
 	rm -rf $(OUT)
 
-.PHONY: venv demo test bench scenarios omct compare clean
+.PHONY: venv demo test bench scenarios omct compare flightgear clean

@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>motion_cueing</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>
     Airplane-simulator motion cueing (adaptive washout with tilt coordination, six-actuator
     platform kinematics) and its objective evaluation by dynamic workspace limits, after
@@ -16,12 +16,15 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-serial</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>python3-osqp-pip</exec_depend>
 
   <test_depend>ament_flake8</test_depend>

@@ -125,9 +125,11 @@
       # translational channel a high-pass on the inertial acceleration a_i of the
       # scaled specific force, s^2/(s^2 + 2 zeta w s + w^2) * s/(s + w_b) (third
       # order; w_b = 0 gives the second-order filter); tilt coordination by a
-      # second-order low-pass on the scaled f_x / f_y and tilt = atan(f_low / g) with a
-      # tilt-rate limit; a second-order high-pass s^2/(s^2 + 2 zeta w s + w^2) on the
-      # rotation (input: the Euler-rate command of eq. 2-26). The numbers are this
+      # second-order low-pass on the scaled f_x / f_y and tilt = asin(f_low / g) (the
+      # tilt whose g sin(tilt) is f_low; the adaptive washout keeps the seed's atan2
+      # target) with a tilt-rate limit; a second-order high-pass
+      # s^2/(s^2 + 2 zeta w s + w^2) on the rotation (input: the Euler-rate command of
+      # eq. 2-26). The numbers are this
       # project's choice inside the range of published classical tunings for large
       # hexapods (docs/classical_washout.md says how they were checked): they keep the
       # seed's cases 1 / 1A inside the usable stroke.
@@ -268,23 +270,23 @@
       # Model defaults: Telban & Cardullo 2005, "Motion Cueing Algorithm Development:
       # Human-Centered Linear and Nonlinear Approaches", NASA/CR-2005-213747 (T&C).
       # The report itself could not be read from this build machine: the values are
-      # those the project's issue 19 quotes from it; docs/perception.md says which were
+      # those an outside review of this project quoted from it; docs/perception.md says which were
       # cross-checked where (the canal tau_L ~ 5.7 s and tau_a 80 s also appear in the
       # observer model of Rader, Oman & Merfeld 2009). Put in your own model any time.
       # Otolith organs, per axis [x, y, z]: specific force -> perceived specific force,
       # K (tau_a s + 1) / ((tau_L s + 1)(tau_s s + 1)).
-      otolith_gain: [0.4, 0.4, 0.4]              # K, 1 (T&C as quoted, issue 19)
-      otolith_tau_a_s: [13.2, 13.2, 13.2]        # tau_a, s (T&C as quoted, issue 19)
-      otolith_tau_l_s: [5.33, 5.33, 5.33]        # tau_L, s (T&C as quoted, issue 19)
-      otolith_tau_s_s: [0.66, 0.66, 0.66]        # tau_s, s (T&C as quoted, issue 19)
+      otolith_gain: [0.4, 0.4, 0.4]              # K, 1 (T&C, as quoted)
+      otolith_tau_a_s: [13.2, 13.2, 13.2]        # tau_a, s (T&C, as quoted)
+      otolith_tau_l_s: [5.33, 5.33, 5.33]        # tau_L, s (T&C, as quoted)
+      otolith_tau_s_s: [0.66, 0.66, 0.66]        # tau_s, s (T&C, as quoted)
       # Semicircular canals, per axis [roll, pitch, yaw]: angular velocity -> perceived
       # angular velocity, tau_L tau_a s^2 / ((tau_L s + 1)(tau_s s + 1)(tau_a s + 1)).
       # Gain 0.999 at +0.7 deg at 5 rad/s, above 0.707 from 0.18 to 199 rad/s.
       # The other set in use, Reid & Nahon 1985 after Zacharias 1978 (tau_L 6.1 / 5.3 /
       # 10.2 s, tau_s 0.1 s, tau_a 30 s: 0.894 at -24 deg at 5 rad/s, band 0.2 .. 10
       # rad/s), is an option: write those numbers into the three keys below.
-      canal_tau_l_s: [5.73, 5.73, 5.73]          # tau_L, s (T&C as quoted, issue 19)
-      canal_tau_s_s: [0.005, 0.005, 0.005]       # tau_s, s (T&C as quoted, issue 19)
+      canal_tau_l_s: [5.73, 5.73, 5.73]          # tau_L, s (T&C, as quoted)
+      canal_tau_s_s: [0.005, 0.005, 0.005]       # tau_s, s (T&C, as quoted)
       canal_tau_a_s: [80.0, 80.0, 80.0]          # tau_a (adaptation), s (T&C as quoted)
       # Perception thresholds on the model outputs: [x, y, z] m/s^2 and [roll, pitch,
       # yaw] rad/s (3.0, 3.6, 2.6 deg/s). The otolith model's gain rises from K = 0.4 at

@@ -113,14 +113,20 @@ def test_mypy_core():
 # belongs to the longest prefix that names it; imports under ``if TYPE_CHECKING:`` are
 # annotations only and do not count.
 LAYERS = [
+    ['motion_cueing.console'],  # stdlib only: the stop rule every console script shares
     ['motion_cueing.model', 'motion_cueing'],
+    ['motion_cueing.drivers'],
+    ['motion_cueing.bridges'],
     ['workspace_limits.exact', 'workspace_limits.seed_method', 'workspace_limits.batch_fk',
      'workspace_limits.filtering', 'workspace_limits.compute', 'workspace_limits'],
+    ['motion_cueing.rig'],
+    ['motion_cueing.view'],
     ['motion_cueing.perception'],
     ['motion_cueing.flight'],
     ['workspace_limits.io'],
     ['motion_cueing.offline'],
     ['workspace_limits.criteria'],
+    ['motion_cueing.cluster'],
     ['motion_cueing.omct'],
     ['motion_cueing.tuning'],
     ['workspace_limits.report'],

@@ -2,8 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """Record topics into a rosbag2 directory with rosbags, from the raw CDR bytes.
 
-``bag_recorder OUT [--storage mcap|sqlite3] [--topics T ...] [--ros-args ...]``.
-Default topics: every topic of this package (docs/interfaces.md plus the diagnostics).
+``bag_recorder OUT [--storage mcap|sqlite3] [--topics T ...] [--view] [--ros-args ...]``.
+Default topics: every topic of this package (docs/interfaces.md plus the diagnostics);
+``--view`` adds the 3D view's topics and a /tf_static of its display frame (docs/view.md).
 Messages are taken from the wire with ``create_subscription(..., raw=True)``: the
 bytes are written unchanged (``serialize_message`` pads messages with empty float64
 sequences, which rosbags rejects). The log time is the receive time on the node's clock. The target
@@ -15,7 +16,8 @@ SIGKILL, an out-of-memory kill or a power cut loses at most the last period; the
 tools read such an unfinished bag and ``bag_recover`` completes it
 (:mod:`workspace_limits.io.recovery`). Ctrl-C or SIGTERM: the recorder takes what
 already arrived (at most ``drain_s``, 0.5 s), stops subscribing, closes the bag and
-prints the messages written per topic; a second Ctrl-C exits at once (status 130),
+prints the messages written per topic (Ctrl-C: the stop line first, exit 130;
+SIGTERM: exit 0, the normal end); a second signal exits at once (status 130),
 leaving what was flushed readable. A write error (full disk) is reported once; the
 recorder keeps what it wrote and exits with status 1.
 """
@@ -35,11 +37,27 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from motion_cueing.console.interrupt import exit_status, stop_line
 from motion_cueing.nodes.common import (check_parameter_overrides, declare, DEFAULT_QOS_DEPTH,
                                         init_ros, NodeConfigError, OneLineArgumentParser,
-                                        split_ros_args, startup_line, stream_qos, TOPIC_TYPES)
+                                        split_ros_args, startup_line, stream_qos, TOPIC_TYPES,
+                                        VIEW_TOPIC_TYPES)
+from motion_cueing.nodes.startup import stop_signal
 
 STORAGES = ('mcap', 'sqlite3')
+TF_STATIC_TOPIC = '/tf_static'
+TF_MESSAGE = 'tf2_msgs/msg/TFMessage'
+
+#: A static transform: (parent frame, child frame, translation (x, y, z) m, rotation
+#: (x, y, z, w)), the child's pose in the parent.
+StaticTransform = tuple[str, str, tuple[float, float, float], tuple[float, float, float, float]]
+
+
+def display_frame_transform() -> StaticTransform:
+    """Return the z-up display frame of the 3D view: motion_base_display -> motion_base_ned."""
+    from motion_cueing.view.scene import BASE_FRAME, DISPLAY_FRAME, DISPLAY_FROM_BASE_XYZW
+
+    return (DISPLAY_FRAME, BASE_FRAME, (0.0, 0.0, 0.0), DISPLAY_FROM_BASE_XYZW)
 
 
 class RecorderError(ValueError):
@@ -83,7 +101,9 @@ class BagRecorderNode(Node):
     """Subscribe raw to ``topics`` and write every message into a new bag."""
 
     def __init__(self, out_dir: str | Path, *, topics: Sequence[str] | None = None,
-                 storage: str = 'mcap', **node_kwargs: Any) -> None:
+                 storage: str = 'mcap',
+                 static_transforms: Sequence[StaticTransform] = (),
+                 **node_kwargs: Any) -> None:
         super().__init__('bag_recorder', **node_kwargs)
         from rosbags.typesys import get_typestore, Stores
 
@@ -102,10 +122,13 @@ class BagRecorderNode(Node):
         self.error: str | None = None  # the first write error (full disk), reported once
         self.flushed_total = 0
         self._writer = open_writer(self.out_dir, storage)
+        known = {**TOPIC_TYPES, **VIEW_TOPIC_TYPES}
         try:
+            if static_transforms:
+                self._write_static_transforms(static_transforms)
             for topic in (list(topics) if topics else list(TOPIC_TYPES)):
                 resolved = self.resolve_topic_name(topic)
-                msgtype = TOPIC_TYPES.get(topic) or TOPIC_TYPES.get(resolved.lstrip('/'))
+                msgtype = known.get(topic) or known.get(resolved.lstrip('/'))
                 if msgtype is None:
                     self._pending[resolved] = topic
                 else:
@@ -116,6 +139,29 @@ class BagRecorderNode(Node):
         self._discovery = (self.create_timer(0.2, self._discover) if self._pending else None)
         self.flush()  # the connections are on disk before the first message
         self._flush_timer = self.create_timer(self.flush_period_s, self.flush)
+
+    def _write_static_transforms(self, transforms: Sequence[StaticTransform]) -> None:
+        """Write one tf2_msgs/TFMessage on /tf_static before any message (stamp 0).
+
+        rclpy has no tf2_msgs here, so the message is made with the rosbags typestore;
+        stamped 0 and logged first, it holds for every message of the bag (Foxglove's
+        3D panel reads it from the mcap alone).
+        """
+        ts = self._typestore
+        types = ts.types
+        time_t, header_t = types['builtin_interfaces/msg/Time'], types['std_msgs/msg/Header']
+        vec_t, quat_t = types['geometry_msgs/msg/Vector3'], types['geometry_msgs/msg/Quaternion']
+        msg = types[TF_MESSAGE](transforms=[types['geometry_msgs/msg/TransformStamped'](
+            header=header_t(stamp=time_t(sec=0, nanosec=0), frame_id=parent),
+            child_frame_id=child,
+            transform=types['geometry_msgs/msg/Transform'](
+                translation=vec_t(x=float(t[0]), y=float(t[1]), z=float(t[2])),
+                rotation=quat_t(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))))
+            for parent, child, t, q in transforms])
+        conn = self._writer.add_connection(TF_STATIC_TOPIC, TF_MESSAGE, typestore=ts)
+        self._writer.write(conn, self.get_clock().now().nanoseconds,
+                           bytes(ts.serialize_cdr(msg, TF_MESSAGE)))
+        self.counts[TF_STATIC_TOPIC] = 1
 
     def _subscribe(self, topic: str, resolved: str, msgtype: str) -> None:
         cls = message_class(msgtype)
@@ -240,30 +286,49 @@ def main(args: Sequence[str] | None = None) -> int:
     parser.add_argument('--storage', default='mcap', choices=STORAGES)
     parser.add_argument('--topics', nargs='+', default=None,
                         help='topics to record (default: all of this package)')
+    parser.add_argument('--view', action='store_true',
+                        help='also record the 3D view (motion/visualization, '
+                        'motion/diagnostics/visualization) and write the /tf_static of its '
+                        'z-up display frame (motion_base_display -> motion_base_ned), so that '
+                        'the bag plays back in Foxglove\'s 3D panel (docs/view.md)')
     own_argv, ros_argv = split_ros_args(argv)
     opts = parser.parse_args(own_argv)
     if Path(opts.out).exists():
         print(f'bag_recorder: error: {opts.out} exists already; choose a new bag directory',
               file=sys.stderr)
         return 2
-    stop = {'signals': 0}
+    # A stop that came while starting (motion_cueing.nodes.startup's flag) counts.
+    first = stop_signal()
+    stop = {'signals': 0 if first is None else 1, 'signum': first}
 
     def on_signal(signum: int, frame: Any) -> None:
         stop['signals'] += 1
+        stop['signum'] = stop['signum'] or signum
         if stop['signals'] >= 2:  # a second Ctrl-C: leave at once, the flushed part stays
             os.write(2, b'bag_recorder: second signal: exiting at once; the bag is '
                         b'unfinished (what was flushed is kept: bag_recover reads it)\n')
             os._exit(130)
 
-    if not init_ros(ros_argv, signal_handler_options=SignalHandlerOptions.NO):
-        return 2
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    if stop['signals'] or not init_ros(ros_argv,
+                                       signal_handler_options=SignalHandlerOptions.NO):
+        if stop['signals']:
+            print(stop_line('bag_recorder', stop['signum'], 'nothing recorded'),
+                  file=sys.stderr)
+            return exit_status(stop['signum'], ends_by_itself=False)
+        return 2
     node = None
     status = 0
     config_error = False  # raised by the parameter check, before anything is recorded
     try:
-        node = BagRecorderNode(opts.out, topics=opts.topics, storage=opts.storage)
+        topics = opts.topics
+        if opts.view:
+            topics = list(topics or TOPIC_TYPES) + [t for t in VIEW_TOPIC_TYPES
+                                                    if t not in (topics or ())]
+        node = BagRecorderNode(opts.out, topics=topics, storage=opts.storage,
+                               static_transforms=[display_frame_transform()] if opts.view
+                               else ())
         check_parameter_overrides(node)
         print(startup_line(node, sys.argv), file=sys.stderr, flush=True)
         executor = SingleThreadedExecutor()
@@ -292,9 +357,17 @@ def main(args: Sequence[str] | None = None) -> int:
                       f'unfinished: bag_recover {node.out_dir} completes it)', file=sys.stderr)
                 status = 1
             else:
-                print(node.summary(), file=sys.stderr)
+                summary = node.summary()
+                if stop['signum'] == signal.SIGINT:  # the stop line, then the counts
+                    head, _, counts = summary.partition('\n')
+                    summary = stop_line('bag_recorder', signal.SIGINT,
+                                        f'the bag {node.out_dir} is complete: '
+                                        f'{node.total} messages') + '\n' + counts
+                print(summary, file=sys.stderr)
             node.destroy_node()
         rclpy.try_shutdown()
+    if status == 0 and stop['signum'] is not None:
+        return exit_status(stop['signum'], ends_by_itself=False)
     return status
 
 

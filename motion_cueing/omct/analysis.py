@@ -43,7 +43,6 @@ is :mod:`motion_cueing.omct.cli`.
 
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 import math
 from typing import Any, Callable, Iterable, Sequence
@@ -51,6 +50,7 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from motion_cueing.console.workers import WorkerPool
 from motion_cueing.model.actuator_model import ActuatorModel
 from motion_cueing.perception.cab_motion import (body_angular_acceleration,
                                                  body_rates_from_euler_rates, cab_specific_force)
@@ -460,7 +460,8 @@ def run_omct(params: MotionCueingParams, algorithm: str = 'adaptive',
              tests: Iterable[int] | None = None, amplitude_scale: float = 1.0, *,
              frequencies_radps: Sequence[float] | None = None, workers: int = 1,
              system: MotionSystem | None = None,
-             reference_point_m: ArrayLike = (0.0, 0.0, 0.0)) -> dict[str, Any]:
+             reference_point_m: ArrayLike = (0.0, 0.0, 0.0),
+             scheduler: str | None = None) -> dict[str, Any]:
     """
     Run the OMCT; return ``{algorithm: {"<test>": {...}}}`` (the omct.json content).
 
@@ -470,7 +471,8 @@ def run_omct(params: MotionCueingParams, algorithm: str = 'adaptive',
     ``frequencies_radps``: default the twelve OMCT frequencies. ``workers``: processes
     for the offline closed loop. ``system``: a motion system to test instead of the
     closed loop (``(params, run) -> SystemResponse``, like :func:`closed_loop_response`; runs
-    in this process). Each test entry
+    in this process). ``scheduler``: a Dask scheduler address; the offline runs go to
+    its workers instead of local processes (the same numbers). Each test entry
     holds name, frequencies_radps, input_amplitude, gain, phase_deg (unwrapped over
     frequency, :func:`phase_branch`), distortion, input, output, gain_units,
     nonperiodic_residual, max_extension_m, clamped; tests 7 and 8 (rotation -> specific
@@ -505,8 +507,13 @@ def run_omct(params: MotionCueingParams, algorithm: str = 'adaptive',
                 response = system(p, run)
                 done.append([analyse(p, replace(run, test=omct_test(n)), response, ref)
                              for n in job[1]])
+        elif scheduler is not None:
+            from motion_cueing.cluster import run_ordered
+
+            done = run_ordered(scheduler, _one, jobs)
         elif workers > 1 and len(jobs) > 1:
-            with ProcessPoolExecutor(max_workers=int(workers)) as pool:
+            # Workers that leave Ctrl-C to this process (no traceback from each of them).
+            with WorkerPool(max_workers=int(workers)) as pool:
                 done = list(pool.map(_one, jobs))
         else:
             done = [_one(job) for job in jobs]

@@ -66,12 +66,14 @@ def write_outputs(out: Path, *, spec: Sequence[TunedParameter], base_flat: Mappi
                   holdout: Sequence[str], before: Sequence[dict[str, Any]],
                   after: Sequence[dict[str, Any]], settings: Any, algorithm: str, seed: int,
                   budget: int, workers: int, wall_s: float, inputs: Sequence[Any],
-                  figures: bool = True, omct: bool = True,
+                  figures: bool = True, omct: bool = True, scheduler: str | None = None,
                   excited: Sequence[bool] | None = None) -> dict[str, Any]:
     """Write every output of a tuning run into ``out``; return the tuning.json content.
 
-    ``excited`` (one per spec parameter): whether any tuned scenario moves it (a
-    parameter that is not was left at its start value); None: all were searched.
+    ``scheduler``: the Dask scheduler the search ran on (None: local processes); the
+    OMCT sheet runs there too. ``excited`` (one per spec parameter): whether any tuned
+    scenario moves it (a parameter that is not was left at its start value); None: all
+    were searched.
     """
     excited = [True] * len(spec) if excited is None else list(excited)
     tuned_flat = {**base_flat, **overrides_for(spec, result.x_best, base_flat)}
@@ -98,6 +100,7 @@ def write_outputs(out: Path, *, spec: Sequence[TunedParameter], base_flat: Mappi
                              'start with the starting parameters as one member',
                    'budget': budget, 'evaluations': result.evaluations,
                    'stopped': result.stopped, 'seed': seed, 'workers': workers,
+                   'scheduler': scheduler,
                    'wall_s': wall_s,
                    'history': [[i, v, b] for i, v, b in result.history]},
         'settings': {'weights': list(settings.weights), 'margin_min': settings.margin_min,
@@ -113,7 +116,8 @@ def write_outputs(out: Path, *, spec: Sequence[TunedParameter], base_flat: Mappi
     if omct:
         from motion_cueing.tuning.figures import save_omct_sheet
 
-        names, sheets = save_omct_sheet(out, base_flat, tuned_flat, algorithm, workers)
+        names, sheets = save_omct_sheet(out, base_flat, tuned_flat, algorithm, workers,
+                                        scheduler=scheduler)
         summary['figures'] += names
         summary['omct'] = sheets
         (out / 'omct_tuned.json').write_text(json.dumps(_clean(sheets), indent=1) + '\n',

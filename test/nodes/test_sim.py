@@ -49,10 +49,12 @@ def test_sim_bag_has_every_topic_consistent_with_offline_and_ik(sim_bag):
     expected = {'/' + t for t in common.TOPIC_TYPES} - {'/aircraft/angular_acceleration'}
     # Live findings are events (none in a clean run); the monitor summary is periodic.
     expected -= {'/' + common.DIAG_FINDINGS_TOPIC}
+    expected -= {'/' + common.DIAG_DRIVER_TOPIC}  # no motion_driver_node in this run
     assert expected <= set(bag)
     n = 75  # 5 s at the case rate of 15 Hz
+    # (perception_node's channel states are published on every change)
     states = {'/motion/diagnostics/cueing_state', '/motion/diagnostics/platform_guard',
-              '/' + common.DIAG_MONITOR_TOPIC}
+              '/' + common.DIAG_MONITOR_TOPIC, '/' + common.DIAG_PERCEPTION_TOPIC}
     for topic in expected - states:
         assert len(bag[topic]) == n, topic
     # The platform's command guard followed every command of the case (no slew, no fault).
@@ -110,10 +112,12 @@ def test_replayed_bag_reproduces_the_commands(sim_bag, ros_env, ros_domain):
     try:
         remap = ['--ros-args', '-r', 'aircraft/imu:=/replay/imu']
         # The recorded configuration, and a new one (another surge scale) beside it.
+        # Every replayed input answered (a loaded machine must not make them skip).
+        every = Parameter('max_input_wait_s', value=3600.0)
         nodes.append(CueingNode(context=ctx, cli_args=remap,
-                                parameter_overrides=[Parameter('rate_hz', value=15.0)]))
+                                parameter_overrides=[Parameter('rate_hz', value=15.0), every]))
         nodes.append(CueingNode(context=ctx, cli_args=remap, namespace='tuned',
-                                parameter_overrides=[Parameter('rate_hz', value=15.0),
+                                parameter_overrides=[Parameter('rate_hz', value=15.0), every,
                                                      Parameter('scaling.scale',
                                                                value=tuned_scale)]))
         driver = Node('test_driver', context=ctx)

@@ -33,6 +33,7 @@ CSV_COLUMNS = ('time_s',) + tuple(f'airplane_{c}' for c in CHANNELS) + tuple(
     f'simulator_{c}' for c in CHANNELS)
 FIGURE_KEY = 'perception'
 FIGURE_FILE = 'perception.png'
+_CSV_BLOCK = 8192  # rows formatted per call
 
 
 def _clean(value: Any) -> Any:
@@ -86,9 +87,17 @@ def compare(recording: Recording, params: MotionCueingParams
 
 def write_perception_csv(path: Path, pair: PerceivedPair) -> Path:
     """Write ``perception.csv`` (columns :data:`CSV_COLUMNS`) and return its path."""
-    data = np.concatenate([pair.time_s[:, None], pair.airplane, pair.simulator], axis=1)
-    np.savetxt(path, data, delimiter=',', header=','.join(CSV_COLUMNS), comments='',
-               fmt='%.10g')
+    # The text of np.savetxt(fmt='%.10g'), formatted a block of rows per call
+    # (np.savetxt formats row by row in Python: seconds for an hour).
+    n = pair.time_s.size
+    row = ','.join(['%.10g'] * len(CSV_COLUMNS)) + '\n'
+    with path.open('w', encoding='utf-8') as stream:
+        stream.write(','.join(CSV_COLUMNS) + '\n')
+        for start in range(0, n, _CSV_BLOCK):
+            stop = min(start + _CSV_BLOCK, n)
+            block = np.concatenate([pair.time_s[start:stop, None], pair.airplane[start:stop],
+                                    pair.simulator[start:stop]], axis=1)
+            stream.write((row * (stop - start)) % tuple(block.ravel().tolist()))
     return path
 
 
@@ -176,7 +185,12 @@ def markdown_lines(summary: dict[str, Any]) -> list[str]:
              + (' (poses resampled onto a uniform grid)' if sec['resampled'] else '')
              + '. Difference = simulator - airplane; lag > 0: the simulator is late. '
              'Findings of kinds ' + ', '.join(f'`{k}`' for k in PERCEPTION_FINDING_KINDS)
-             + ' are in the findings table above; values per sample in `perception.csv`.',
+             + ' are in the findings table above; values per sample in `perception.csv`. '
+             + ('A felt rotation is `tilt_perceived` when the tilt coordination '
+                f'(`{sec["tilt_source"]}`) explains it.' if sec.get('tilt_source') else
+                'The recording has no tilt rate (`motion/diagnostics/tilt_rate`): a felt '
+                'rotation the airplane pilot does not feel is a `spurious_cue`, never '
+                '`tilt_perceived`.'),
              '', '| channel | unit | threshold | RMS difference | peak difference (t) | '
              'correlation | lag [s] | time over threshold | airplane peak | simulator peak |',
              '|---|---|---|---|---|---|---|---|---|---|']
