@@ -123,7 +123,9 @@ def node_run(out_dir: Path) -> dict[str, Any]:
             'node_latency_p99_ms': round(float(np.percentile(lat, 99)), 3),
             'node_latency_max_ms': round(float(np.max(lat)), 3),
             'node_cpu_percent': round(part['cpu_percent'], 1),
+            'node_skipped_inputs': int(state.get('skipped_inputs', -1)),
             'node_mpc_failures': int(state.get('mpc_failures', -1)),
+            'node_mpc_held_steps': int(state.get('mpc_held_steps', -1)),
             'node_mpc_mode_at_end': state.get('mpc_mode'),
             'node_bare_process_stalls_over_20ms': part['probe']['gaps'],
             'node_load_average_1min': [load0, round(os.getloadavg()[0], 2)]}
