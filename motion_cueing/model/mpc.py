@@ -206,7 +206,7 @@ class MPCCueing:
 
     @property
     def state(self) -> FloatArray:
-        """Return a copy of the internal model's state (platform, actuators, pilot)."""
+        """Return a copy of the internal model's state vector: platform, actuators, pilot."""
         return self.x.copy()
 
     def airplane_perceived(self) -> FloatArray | None:

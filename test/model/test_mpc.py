@@ -1,8 +1,9 @@
 # Copyright 2026 The motion_cueing authors
 # SPDX-License-Identifier: Apache-2.0
-"""
-Model-predictive cueing (motion_cueing.model.mpc): its kernels against the project's
-exact functions, its constraints on random inputs, its failure path, its fallback.
+"""Model-predictive cueing (motion_cueing.model.mpc): kernels, constraints, failures.
+
+Its kernels against the project's exact functions, its constraints on random inputs,
+its failure path and its fallbacks.
 """
 
 from __future__ import annotations
