@@ -5,7 +5,7 @@ The three cueing algorithms compared on inputs the MPC was not designed on (issu
 
 ``python -m bench.algorithm_comparison --out DIR [--budget N] [--workers N]
 [--figure-scenario NAME] [--scenarios LIST] [--no-tuning] [--no-recorded]
-[--variants]`` (``make compare``) writes
+[--variants] [--tables-only]`` (``make compare``) writes
 
 - DIR/comparison.json and DIR/comparison.md: per scenario and algorithm (adaptive,
   classical, mpc), each with the packaged defaults and after tuning: the perceived
@@ -215,6 +215,11 @@ def goals(rows: dict[str, dict[str, dict[str, Any]]]) -> dict[str, Any]:
     return out
 
 
+def _margin(value: float | None) -> str:
+    """Format a workspace margin; None is a non-finite one (a pose with no limits)."""
+    return '-inf' if value is None else f'{value:.3f}'
+
+
 def markdown(report: dict[str, Any]) -> str:
     """Return the tables of ``report`` as markdown."""
     lines = ['# Adaptive, classical and MPC cueing compared', '',
@@ -241,7 +246,7 @@ def markdown(report: dict[str, Any]) -> str:
             lines.append(
                 f'| {name}{tag} | {err(r["adaptive"])} | {err(r["classical"])} | '
                 f'{err(r["mpc"])} | {g["vs_adaptive"]:+.1%} / {g["vs_classical"]:+.1%} | '
-                + ' / '.join(f'{r[a]["workspace_margin"]:.3f}' for a in ALGORITHMS) + ' | '
+                + ' / '.join(_margin(r[a]['workspace_margin']) for a in ALGORITHMS) + ' | '
                 + ' / '.join(str(r[a]['clamped_samples']) for a in ALGORITHMS) + ' | '
                 f'{r["mpc"]["max_extension_command_m"]:.4f} ({r["mpc"]["usable_stroke_m"]}) | '
                 f'{r["mpc"]["mpc_failures"]} | {"met" if g["goal_met"] else "not met"} |')
@@ -346,11 +351,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--no-recorded', action='store_true')
     parser.add_argument('--variants', action='store_true',
                         help='also fly the MPC design variants on the design scenarios')
+    parser.add_argument('--tables-only', action='store_true',
+                        help='only rewrite DIR/comparison.md from DIR/comparison.json')
     parser.add_argument('--scenarios', default=','.join(DESIGN + HELD_OUT),
                         help='comma-separated subset (default: the design and held-out '
                              'maneuvers)')
     args = parser.parse_args(argv)
     out = args.out
+    if args.tables_only:
+        report = json.loads((out / 'comparison.json').read_text())
+        (out / 'comparison.md').write_text(markdown(report))
+        print((out / 'comparison.md').read_text(), flush=True)
+        return 0
     out.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()
     load0 = round(os.getloadavg()[0], 2)

@@ -475,7 +475,10 @@ class CueingPipeline:
         else:
             res = mpc.step(f_pilot, omega, dt)
             pose, rate, acc = res.pose, res.rate, res.acceleration
-            tilt_rate = rate[3:5] - omega_ref[0:2]
+            # the roll and pitch rate outside [0, the airplane's]: felt, not flown
+            air = omega_ref[0:2]
+            tilt_rate = rate[3:5] - np.clip(rate[3:5], np.minimum(air, 0.0),
+                                            np.maximum(air, 0.0))
             if mpc.fallback_due:
                 self._fall_back(pose, rate)
         if not (np.all(np.isfinite(pose)) and np.all(np.isfinite(rate))):

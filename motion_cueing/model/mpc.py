@@ -316,8 +316,12 @@ class MPCCueing:
         v0 = pb.rate_x[0] @ x0
         v_lo, v_hi = -self._v_max.copy(), self._v_max.copy()
         air_rate = (w[3:5] / pb.mpc.reference_scale)[None, :] * pb.rate_decay[:, None]
-        v_lo[:, 3:5] = np.maximum(v_lo[:, 3:5], air_rate - pb.tilt_rate_max)
-        v_hi[:, 3:5] = np.minimum(v_hi[:, 3:5], air_rate + pb.tilt_rate_max)
+        # Roll and pitch rates between 0 and the airplane's, widened by the tilt-rate
+        # bound: a rotation the airplane does not make stays below the threshold, one
+        # it makes may be cued in part or not at all (forcing the cab to follow it
+        # tilted it in a coordinated turn: a false lateral force for the whole turn).
+        v_lo[:, 3:5] = np.maximum(v_lo[:, 3:5], np.minimum(air_rate, 0.0) - pb.tilt_rate_max)
+        v_hi[:, 3:5] = np.minimum(v_hi[:, 3:5], np.maximum(air_rate, 0.0) + pb.tilt_rate_max)
         # An airplane rotating faster than the rate bound plus the threshold: the rate
         # bound wins (the rotation is then cued at the bound, and felt short).
         v_lo = np.minimum(v_lo, v_hi)

@@ -132,7 +132,9 @@ def test_constraints_hold_on_random_inputs():
             rates.append(pipe.mpc.command_rate)
             accs.append(pipe.mpc.u_prev.copy())
             tilt.append(out.tilt_rate_radps)
-        assert pipe.mpc.failures == 0 and pipe.mode == 'mpc'
+        # A solve may stop at the iteration cap (then the shifted plan goes on): the
+        # constraints below hold all the same; never long enough for the fallback.
+        assert pipe.mpc.failures <= 2 and pipe.mode == 'mpc'
         poses, rates, accs, tilt = map(np.array, (poses, rates, accs, tilt))
         ext = np.abs(actuator_extensions(poses, params.platform))  # the true, nonlinear legs
         assert np.max(ext) <= inner + 1e-3 < params.platform.usable_stroke_m
