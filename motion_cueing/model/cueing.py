@@ -112,7 +112,8 @@ class CueingOutput:
     tilt_rate_radps (2,): [roll, pitch] rate of the commanded attitude that the tilt
     coordination makes (the washout's ``tilt_rate``: the rest of the attitude rate is
     the aircraft's scaled rotation), rad/s; what tells a perceived tilt from a
-    rotational cue.
+    rotational cue. With ``mpc``: the part of the commanded roll and pitch rate outside
+    [0, the airplane's rate] (a rotation the airplane does not make).
     """
 
     pose_command: FloatArray
