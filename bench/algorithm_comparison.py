@@ -117,6 +117,9 @@ def record_input(out: Path) -> Path:
                                   env=env, capture_output=True, text=True)
         if proc.returncode == 0:
             return bag
+        # say why (the simulator names what it was still waiting for)
+        print(f'recording attempt {_attempt + 1} failed: {proc.stderr.strip()[-300:]}',
+              flush=True)
     shutil.rmtree(bag, ignore_errors=True)
     raise RuntimeError(f'motion_cueing_sim failed: {proc.stderr.strip()[-300:]}')
 
