@@ -59,7 +59,7 @@ omct: $(STAMP)
 	$(VENV)/bin/motion_cueing_omct --out $(OUT)/omct --algorithm all
 
 # Adaptive, classical and MPC cueing compared on the maneuvers the MPC was not designed
-# on, with the packaged parameters and after tuning (docs/mpc.md; about an hour).
+# on, with the packaged parameters and after tuning (docs/mpc.md; about 25 minutes).
 compare: $(STAMP)
 	@mkdir -p $(OUT)/comparison $(ROS_LOG_DIR)
 	$(PY) -m bench.algorithm_comparison --out $(OUT)/comparison --variants
