@@ -5,6 +5,7 @@
 #   make bench  - speed and memory benchmarks, figures and JSON in out/bench/
 #   make scenarios - every JSBSim flight scenario through the simulator, a report each
 #   make flightgear - the real FlightGear through flight_bridge_node (needs fgfs)
+#   make compare - the three cueing algorithms compared (docs/mpc.md)
 SHELL := /bin/bash
 .DEFAULT_GOAL := demo
 
@@ -52,10 +53,16 @@ scenarios: $(STAMP)
 	@mkdir -p $(OUT)/scenarios $(ROS_LOG_DIR)
 	$(PY) -m motion_cueing.flight.run_scenarios --out $(OUT)/scenarios
 
-# The full OMCT sheet (10 tests x 12 frequencies) of both algorithms, offline core.
+# The full OMCT sheet (10 tests x 12 frequencies) of the three algorithms, offline core.
 omct: $(STAMP)
 	@mkdir -p $(OUT)/omct
-	$(VENV)/bin/motion_cueing_omct --out $(OUT)/omct --algorithm both
+	$(VENV)/bin/motion_cueing_omct --out $(OUT)/omct --algorithm all
+
+# Adaptive, classical and MPC cueing compared on the maneuvers the MPC was not designed
+# on, with the packaged parameters and after tuning (docs/mpc.md; about 25 minutes).
+compare: $(STAMP)
+	@mkdir -p $(OUT)/comparison $(ROS_LOG_DIR)
+	$(PY) -m bench.algorithm_comparison --out $(OUT)/comparison --variants
 
 # The real FlightGear (fgfs on PATH or in /usr/games) into two flight_bridge_node processes,
 # native and generic outputs compared; skips without fgfs. Not part of make test (minutes).
@@ -66,4 +73,4 @@ flightgear: $(STAMP)
 clean:
 	rm -rf $(OUT)
 
-.PHONY: venv demo test bench scenarios omct flightgear clean
+.PHONY: venv demo test bench scenarios omct compare flightgear clean

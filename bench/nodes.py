@@ -71,7 +71,13 @@ class NoAnswer(RuntimeError):
 
 
 def _drive(domain_id: int, duration_s: float, env: dict[str, str], log_path: Path,
-           kind: str = 'cueing', rate_hz: float = RATE_HZ) -> dict[str, Any]:
+           kind: str = 'cueing', rate_hz: float = RATE_HZ, *,
+           command: list[str] | None = None) -> dict[str, Any]:
+    """Feed a node process input at ``rate_hz`` for ``duration_s``; return what came back.
+
+    ``command``: the node's command line after the interpreter (default
+    :func:`node_command`).
+    """
     import rclpy
     from rclpy.node import Node
     from diagnostic_msgs.msg import DiagnosticArray
@@ -82,7 +88,8 @@ def _drive(domain_id: int, duration_s: float, env: dict[str, str], log_path: Pat
                                             IMU_TOPIC, make_executor, stream_qos)
 
     log = log_path.open('a')
-    proc = subprocess.Popen([sys.executable, *node_command(kind, rate_hz)], env=env,
+    proc = subprocess.Popen([sys.executable, *(command or node_command(kind, rate_hz))],
+                            env=env,
                             stdout=log, stderr=subprocess.STDOUT)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain_id)

@@ -41,6 +41,10 @@ newest and counts the others as ``skipped_inputs``; the step from the stamps the
 spans the gap, clamped as every gap is (``dt_clamp_factor``). Inputs that queued
 briefly (a burst from a replay, a catch-up after a stall of the publisher) are all
 stepped in order, so nothing is skipped and the commands equal the offline run's.
+
+With ``cueing.algorithm: mpc`` the state also carries the model-predictive
+controller's mode (``mpc_mode``: mpc, settle, adaptive), its solver failures and the
+last solve (:meth:`motion_cueing.model.cueing.CueingPipeline.diagnostics`).
 """
 
 from __future__ import annotations
@@ -413,6 +417,7 @@ class CueingNode(Node):
                       settle_phase=self.settle_phase,
                       settle_duration_s=self.settle_duration_s,
                       algorithm=self.params.cueing.algorithm)
+        values.update(self.pipeline.diagnostics())  # mpc: mode, solver failures
         self._state_pub.publish(msgs.diagnostic_msg(t_ns, 'cueing', _LEVEL[self.state],
                                                     self.state, values))
 

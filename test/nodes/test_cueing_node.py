@@ -77,10 +77,15 @@ def _stamps(n):
     return T0_NS + np.round(np.arange(n) / RATE_HZ * 1e9).astype(np.int64)
 
 
-@pytest.mark.parametrize('algorithm', ['adaptive', 'classical'])
+# mpc: with its default mpc.time_budget_s 0 (no wall-clock limit, only the iteration
+# cap) OSQP's answer does not depend on the machine's load, so it is bit for bit too.
+@pytest.mark.parametrize('algorithm', ['adaptive', 'classical', 'mpc'])
 def test_node_equals_offline_simulation_bit_for_bit(rig_factory, algorithm):
     # The burst below queues up; a VM stall must not make the node skip it (1 s wait).
-    rig = rig_factory(rate_hz=RATE_HZ, max_input_wait_s=1.0, **{'cueing.algorithm': algorithm})
+    # (mpc: 5 s, its steps take milliseconds and the machine may be loaded)
+    rig = rig_factory(rate_hz=RATE_HZ, max_input_wait_s=5.0 if algorithm == 'mpc' else 1.0,
+                      **{'cueing.algorithm': algorithm})
+    assert rig.cueing.params.mpc.time_budget_s == 0.0
     assert rig.cueing.params.cueing.algorithm == algorithm
     params = rig.cueing.params
     g = params.gravity_mps2
@@ -105,6 +110,10 @@ def test_node_equals_offline_simulation_bit_for_bit(rig_factory, algorithm):
     assert rig.cueing.counters['rejected_messages'] == 0
     assert rig.cueing.counters['skipped_inputs'] == 0
     assert rig.last_state()[1]['algorithm'] == algorithm
+    if algorithm == 'mpc':  # the controller's state is on the diagnostics
+        assert spin_until(rig.executor, lambda: rig.last_state()[1].get('mpc_steps') == str(n))
+        values = rig.last_state()[1]
+        assert values['mpc_mode'] == 'mpc' and values['mpc_failures'] == '0'
 
 
 def test_node_behind_its_input_steps_to_the_newest_and_counts_the_rest(rig_factory):
