@@ -237,8 +237,11 @@ def play(node: BagPlayerNode, messages: Sequence[tuple[int, str, bytes]], *,
                     executor = None
                     break
             paced += 1
-        while not stop_requested() and due - time.monotonic() > 0.0:
-            time.sleep(min(0.1, due - time.monotonic()))
+        while not stop_requested():
+            wait_s = due - time.monotonic()  # read once: a second read can be negative
+            if wait_s <= 0.0:
+                break
+            time.sleep(min(0.1, wait_s))
         if stop_requested():
             return
         node.publish_raw(topic, data)
