@@ -8,8 +8,8 @@ every node topic, about 1.9 million messages. It is made once and cached in
 ``out_dir/full_recording/`` (the CSV, its seed and size are in its name). In the same
 run, each in a child process of its own: rosbags reads and deserialises every
 message of the bag (``AnyReader.messages`` + ``deserialize``), and
-``workspace_limits_report`` reports it; wall time and peak RSS (``wait4`` of that
-child) of each. The same for a 2-hour recording of the same kind. Goals: report
+``workspace_limits_report`` reports it; wall time and peak RSS (the child's own
+``VmHWM``) of each. The same for a 2-hour recording of the same kind. Goals: report
 wall <= 0.4 x rosbags' time, peak RSS <= 500 MB at both lengths and about equal
 (within ``RSS_SAME_MB``).
 Writes ``out_dir/full_recording.json``.
@@ -100,18 +100,57 @@ def full_recording(cache: Path, duration_s: float = DURATION_S) -> tuple[Path, d
     return bag, info
 
 
+def _vm_hwm_mb(pid: int) -> float | None:
+    """Return the process's peak resident set (``VmHWM``), MB, or None once it is gone."""
+    try:
+        with open(f'/proc/{pid}/status', encoding='ascii') as f:
+            for line in f:
+                if line.startswith('VmHWM:'):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        return None
+    return None
+
+
 def _child(argv: list[str]) -> tuple[float, float, str]:
-    """Run a child process; return (wall s, its peak RSS MB, stdout)."""
+    """Run a child process; return (wall s, its peak RSS MB, stdout).
+
+    The peak is the child's own ``VmHWM``, read every 20 ms while it runs (monotonic, so
+    the last reading misses at most the last 20 ms). Not ``wait4``'s ``ru_maxrss``: Linux
+    carries the parent's peak over a fork into the child's, so a child of a bench process
+    that has grown to 1.2 GB reports at least 1.2 GB whatever it used.
+    """
     start = time.perf_counter()
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _pid, status, usage = os.wait4(proc.pid, 0)
+    # Drain the pipes in threads so a chatty child never blocks on a full pipe.
+    import threading
+
+    chunks: dict[str, list[str]] = {'out': [], 'err': []}
+
+    def drain(stream: Any, key: str) -> None:
+        chunks[key].append(stream.read())
+
+    threads = [threading.Thread(target=drain, args=(proc.stdout, 'out'), daemon=True),
+               threading.Thread(target=drain, args=(proc.stderr, 'err'), daemon=True)]
+    for t in threads:
+        t.start()
+    peak = 0.0
+    while True:
+        pid, status = os.waitpid(proc.pid, os.WNOHANG)
+        if pid:
+            break
+        hwm = _vm_hwm_mb(proc.pid)
+        if hwm is not None:
+            peak = max(peak, hwm)
+        time.sleep(0.02)
     wall = time.perf_counter() - start
     proc.returncode = os.waitstatus_to_exitcode(status)
-    out = proc.stdout.read() if proc.stdout else ''
-    err = proc.stderr.read() if proc.stderr else ''
+    for t in threads:
+        t.join()
+    out, err = ''.join(chunks['out']), ''.join(chunks['err'])
     if proc.returncode != 0:
         raise RuntimeError(f'{argv[1:3]} failed ({proc.returncode}): {err.strip()[-500:]}')
-    return wall, usage.ru_maxrss / 1024.0, out
+    return wall, peak, out
 
 
 def _measure(bag: Path, report_dir: Path) -> dict[str, Any]:
