@@ -104,7 +104,9 @@ def test_every_docs_page_says_its_question_and_is_in_the_index():
         if page.name != 'README.md':
             assert f']({page.name})' in index, f'{page.name} missing from docs/README.md'
     readme = (Path(REPO_ROOT) / 'README.md').read_text()
-    assert len(readme.splitlines()) <= 250
+    # Short: the task table, a paragraph per wing (bridges, driver, view, MPC, cluster),
+    # the layout and the key benchmarks; the rest lives in docs/ (it was 800 lines).
+    assert len(readme.splitlines()) <= 300
     assert 'docs/errata.md' in readme and '## I want to ...' in readme
 
 
