@@ -74,7 +74,7 @@ def _drive(res: Any, env: dict[str, str], domain: int, log_path: Path) -> dict[s
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
-    from bench.nodes import _cpu_s
+    from bench.nodes import _cpu_s, _spin, stop_process
     from motion_cueing.nodes import common, msgs
 
     log = log_path.open('w')
@@ -137,12 +137,7 @@ def _drive(res: Any, env: dict[str, str], domain: int, log_path: Path) -> dict[s
         log.close()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_process(proc)
     events = []
     for wall, msg in received:
         for st in msg.status:
@@ -154,12 +149,6 @@ def _drive(res: Any, env: dict[str, str], domain: int, log_path: Path) -> dict[s
     return {'events': events, 'sent_wall': sent_wall, 'cpu_percent':
             100.0 * (cpu1 - cpu0) / (wall1 - wall0), 'wall_s': wall1 - wall0,
             'summary': last}
-
-
-def _spin(executor: Any, duration_s: float) -> None:
-    end = time.monotonic() + duration_s
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.01)
 
 
 def run(out_dir: Path, *, duration_s: float = 20.0) -> dict[str, Any]:

@@ -187,12 +187,7 @@ def _drive(domain_id: int, duration_s: float, env: dict[str, str], log_path: Pat
         log.close()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_process(proc)
     lat_ms = np.array(latency_ns, dtype=np.float64) * 1e-6
     # Fraction answered per second of the segment: losses at the start, in bursts, ...
     order = np.array(list(sent), dtype=np.int64)
@@ -220,9 +215,20 @@ def stall_episodes(lat_ms: np.ndarray, threshold_ms: float = 20.0) -> tuple[int,
 
 
 def _spin(executor: Any, duration_s: float) -> None:
+    """Spin ``executor`` for ``duration_s`` (the benches' driver loops)."""
     end = time.monotonic() + duration_s
     while time.monotonic() < end:
         executor.spin_once(timeout_sec=0.005)
+
+
+def stop_process(proc: subprocess.Popen[Any]) -> None:
+    """End a benchmarked node process: SIGTERM, then SIGKILL after 10 s."""
+    proc.terminate()
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
 
 
 def _plot(lat_ms: np.ndarray, path: Path, p50: float, p99: float,

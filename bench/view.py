@@ -86,7 +86,7 @@ def _drive(env: dict[str, str], domain: int, duration_s: float, foxglove_port: i
     from sensor_msgs.msg import JointState
     from visualization_msgs.msg import MarkerArray
 
-    from bench.nodes import _cpu_s
+    from bench.nodes import _cpu_s, _spin, stop_process
     from motion_cueing.model.params import load_params
     from motion_cueing.nodes import common, msgs
     from workspace_limits.exact import dynamic_limits_reference
@@ -151,23 +151,12 @@ def _drive(env: dict[str, str], domain: int, duration_s: float, foxglove_port: i
         log.close()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_process(proc)
     wall = wall1 - wall0
     return {'cpu_percent': round(100.0 * (cpu1 - cpu0) / wall, 2), 'wall_s': round(wall, 2),
             'poses_sent': n, 'marker_arrays': received,
             'marker_rate_hz': round(received / wall, 2),
             'foxglove_frames': frames[0] if foxglove_port else None}
-
-
-def _spin(executor: Any, duration_s: float) -> None:
-    end = time.monotonic() + duration_s
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.01)
 
 
 def _animation(out_dir: Path) -> dict[str, Any]:

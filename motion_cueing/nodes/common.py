@@ -119,6 +119,20 @@ class OneLineArgumentParser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
+def command_step_s(t_ns: int, last_t_ns: int | None, rate_hz: float,
+                   clamp_factor: float) -> float:
+    """Return the guard's step for an actuator command stamped ``t_ns``.
+
+    :func:`nominal_step_s` after the previous command at ``last_t_ns``. A gap longer
+    than ``clamp_factor`` / ``rate_hz``, or a stamp that is not after the last one (a
+    settling clock switch), counts as a new start: one nominal step. Used by the
+    platform simulator and the motion driver, which guard the same command stream.
+    """
+    if last_t_ns is not None and not (0 < t_ns - last_t_ns <= 1e9 * clamp_factor / rate_hz):
+        last_t_ns = None
+    return nominal_step_s(t_ns, last_t_ns, rate_hz, clamp_factor=clamp_factor)
+
+
 def stream_qos(depth: int = DEFAULT_QOS_DEPTH) -> QoSProfile:
     """Return the QoS of every data stream: reliable, volatile, keep last ``depth``.
 

@@ -41,7 +41,7 @@ from motion_cueing.model.kinematics import quiescent_extension
 from motion_cueing.nodes import msgs
 from motion_cueing.nodes.common import (ACTUATOR_COMMAND_TOPIC, ACTUATOR_FEEDBACK_TOPIC, declare,
                                         declare_motion_cueing_parameters, DEFAULT_QOS_DEPTH,
-                                        DIAG_DRIVER_TOPIC, nominal_step_s, NodeConfigError,
+                                        command_step_s, DIAG_DRIVER_TOPIC, NodeConfigError,
                                         run_node, spin, stream_qos)
 from motion_cueing.nodes.startup import stop_requested
 
@@ -176,11 +176,7 @@ class MotionDriverNode(Node):
             self.get_logger().warning(f'bad command: {exc}', throttle_duration_sec=1.0)
             return
         names = list(msg.name) or list(msgs.ACTUATOR_NAMES[:len(msg.position)])
-        last = self._last_cmd_ns
-        if last is not None and not (0 < t_ns - last <= 1e9 * self._dt_factor
-                                     / self.params.rate_hz):
-            last = None  # a gap: one nominal step
-        dt_s = nominal_step_s(t_ns, last, self.params.rate_hz, clamp_factor=self._dt_factor)
+        dt_s = command_step_s(t_ns, self._last_cmd_ns, self.params.rate_hz, self._dt_factor)
         was = self.driver.guard.faulted
         if self.driver.command(names, np.asarray(msg.position, dtype=np.float64), t_ns, dt_s,
                                time.monotonic()):

@@ -36,7 +36,7 @@ from motion_cueing.nodes import msgs
 from motion_cueing.nodes.common import (ACTUATOR_COMMAND_TOPIC, ACTUATOR_FEEDBACK_TOPIC, declare,
                                         declare_motion_cueing_parameters,
                                         DIAG_PLATFORM_GUARD_TOPIC, DEFAULT_QOS_DEPTH,
-                                        nominal_step_s, NodeConfigError, run_node, stream_qos)
+                                        command_step_s, NodeConfigError, run_node, stream_qos)
 
 
 class PlatformSimNode(Node):
@@ -102,11 +102,7 @@ class PlatformSimNode(Node):
         return np.array(self._model.extensions_m, dtype=np.float64)
 
     def _dt_s(self, t_ns: int) -> float:
-        last = self._last_t_ns
-        if last is not None and not (0 < t_ns - last <= 1e9 * self._dt_factor
-                                     * self._nominal_dt_s):
-            last = None  # a gap, stamps going back (settling clock switch): one nominal step
-        return nominal_step_s(t_ns, last, self.params.rate_hz, clamp_factor=self._dt_factor)
+        return command_step_s(t_ns, self._last_t_ns, self.params.rate_hz, self._dt_factor)
 
     def _on_command(self, msg: JointState) -> None:
         try:
