@@ -93,6 +93,9 @@ class Recording:
     topics: dict[str, str] = field(default_factory=dict)
     signals: dict[str, tuple[FloatArray, FloatArray]] = field(default_factory=dict)
     timeline: dict[str, Any] = field(default_factory=dict)  # timeline.check_timeline
+    #: Of a chunk (workspace_limits.io.chunks): the times [lo, hi) whose signal samples
+    #: are this chunk's own (each sample is own to exactly one chunk); whole: all.
+    span_s: tuple[float, float] = (-np.inf, np.inf)
 
     @property
     def samples_used(self) -> int:
