@@ -101,15 +101,28 @@ def limits_of_poses(poses: FloatArray, params: MotionCueingParams,
     return lower, upper, feasible
 
 
-def compute_limits(recording: Recording, params: MotionCueingParams,
-                   settings: LimitSettings) -> TrajectoryLimits:
-    """Return the limits of every sample of ``recording`` and of the neutral pose."""
-    lower, upper, feasible = limits_of_poses(recording.pose, params, settings)
+def neutral_limits(params: MotionCueingParams, settings: LimitSettings) -> TrajectoryLimits:
+    """Return the limits of the neutral pose (no samples); raise if it is outside the stroke."""
     n_lo, n_up, n_ok = limits_of_poses(np.zeros((1, 6)), params, settings)
     if not n_ok[0]:
         raise ReportInputError('the neutral pose is outside the stroke '
                                f'{settings.stroke_m} m: check --stroke-m and the geometry')
-    return TrajectoryLimits(lower, upper, feasible, n_lo[0], n_up[0], settings)
+    return TrajectoryLimits(np.zeros((0, 6)), np.zeros((0, 6)), np.zeros(0, dtype=bool),
+                            n_lo[0], n_up[0], settings)
+
+
+def chunk_limits(poses: FloatArray, params: MotionCueingParams, settings: LimitSettings,
+                 neutral: TrajectoryLimits) -> TrajectoryLimits:
+    """Return the limits of poses (N, 6) (a chunk's: each sample's limits are its own)."""
+    lower, upper, feasible = limits_of_poses(poses, params, settings)
+    return TrajectoryLimits(lower, upper, feasible, neutral.neutral_lower,
+                            neutral.neutral_upper, settings)
+
+
+def compute_limits(recording: Recording, params: MotionCueingParams,
+                   settings: LimitSettings) -> TrajectoryLimits:
+    """Return the limits of every sample of ``recording`` and of the neutral pose."""
+    return chunk_limits(recording.pose, params, settings, neutral_limits(params, settings))
 
 
 def low_pass(time_s: FloatArray, values: FloatArray, tau_s: float) -> FloatArray:

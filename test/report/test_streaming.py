@@ -13,6 +13,7 @@ from motion_cueing.model.params import load_params
 from motion_cueing.offline.simulation import run_case
 from workspace_limits.compute import make_settings
 from workspace_limits.io.load import load_bag
+from workspace_limits.io.spill import spill_bag
 from workspace_limits.io.writer import BagWriter, simulation_to_bag
 from workspace_limits.report.pipeline import build_report, ReportOptions
 from workspace_limits.report.summary import Thresholds
@@ -82,22 +83,32 @@ def test_mcap_read_in_bulk_equals_rosbags_message_by_message(tmp_path):
 
 
 def test_report_outputs_identical_in_chunks_and_whole(tmp_path, monkeypatch):
+    from workspace_limits.report import pipeline as pipeline_module
     from workspace_limits.report import summary as summary_module
 
     bag, result = _full_bag(tmp_path)
     options = ReportOptions(make_settings(PARAMS), Thresholds(), figures=False)
     outputs = {}
-    for name, chunk in (('whole', 10**9), ('tiny', 3)):
-        # read in chunks of 3 messages, evaluated in chunks of 5 samples
+    for name, chunk in (('whole', 10**9), ('tiny', 3), ('spilled', 3)):
+        # read in chunks of 3 messages, evaluated in chunks of 5 samples; spilled to
+        # disk and handed to the report in chunks of 7 samples
         monkeypatch.setattr(summary_module, 'EVAL_CHUNK', 10**9 if name == 'whole' else 5)
-        recording = load_bag(bag, PARAMS.platform, chunk_messages=chunk)
-        build_report(recording, PARAMS, options, tmp_path / name)
+        monkeypatch.setattr(pipeline_module, 'CHUNK_SAMPLES',
+                            10**9 if name == 'whole' else 7)
+        if name == 'spilled':
+            with spill_bag(bag, PARAMS.platform, chunk_messages=chunk) as source:
+                build_report(source, PARAMS, options, tmp_path / name)
+        else:
+            recording = load_bag(bag, PARAMS.platform, chunk_messages=chunk)
+            build_report(recording, PARAMS, options, tmp_path / name)
         outputs[name] = {f: (tmp_path / name / f).read_bytes()
                          for f in ('limits.csv', 'summary.json', 'perception.csv', 'report.md')}
     summary = json.loads(outputs['whole']['summary.json'])
     # summary.json: equal but for the summation order of the RMS differences
-    _close(json.loads(outputs['tiny'].pop('summary.json')), summary)
-    assert outputs['tiny'] == {k: v for k, v in outputs['whole'].items() if k != 'summary.json'}
+    for name in ('tiny', 'spilled'):
+        _close(json.loads(outputs[name].pop('summary.json')), summary)
+        assert outputs[name] == {k: v for k, v in outputs['whole'].items()
+                                 if k != 'summary.json'}
     assert summary['samples_used'] == result.time_s.size
     assert summary['finding_counts']['tilt_target_not_reached'] == 1  # case 1B's diagnosis
 

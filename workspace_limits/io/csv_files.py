@@ -14,7 +14,7 @@ is no wider than double.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Any, Callable, Iterator
 
 import numpy as np
 from numpy.typing import NDArray
@@ -141,6 +141,45 @@ def format_rows(values: FloatArray) -> bytes:
     return b''.join(iter_rows_text(values))
 
 
+class LimitsCsvWriter:
+    """``limits.csv`` written a block of samples at a time (the streaming report).
+
+    A context manager: the header on entry, :meth:`write` per block, closed on exit.
+    The text is that of :func:`write_limits_csv` of the whole.
+    """
+
+    _ROWS = 5000  # rows formatted per call: no (N, 19) copy of the recording
+
+    def __init__(self, path: Path) -> None:
+        """Open ``path`` for writing (truncated)."""
+        self.path = Path(path)
+        self._stream: Any = None
+
+    def __enter__(self) -> LimitsCsvWriter:
+        """Write the header row; return self."""
+        self._stream = self.path.open('wb')
+        self._stream.write((','.join(LIMITS_COLUMNS) + '\n').encode())
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        """Close the file."""
+        self._stream.close()
+
+    def write(self, time_s: FloatArray, pose: FloatArray, lower: FloatArray,
+              upper: FloatArray) -> None:
+        """Append one row per sample (``time_s`` (N,), the others (N, 6))."""
+        n = pose.shape[0]
+        for start in range(0, n, self._ROWS):
+            part = slice(start, min(start + self._ROWS, n))
+            table = np.empty((part.stop - start, 19))
+            table[:, 0] = time_s[part]
+            table[:, 1:7] = pose[part]
+            table[:, 7::2] = lower[part]
+            table[:, 8::2] = upper[part]
+            for text in iter_rows_text(table, chunk_rows=self._ROWS):
+                self._stream.write(text)
+
+
 def write_limits_csv(path: Path, time_s: FloatArray, pose: FloatArray, lower: FloatArray,
                      upper: FloatArray) -> None:
     """Write ``limits.csv``: header row, one row per sample, columns of docs/interfaces.md.
@@ -148,16 +187,5 @@ def write_limits_csv(path: Path, time_s: FloatArray, pose: FloatArray, lower: Fl
     ``time_s`` (N,), ``pose`` / ``lower`` / ``upper`` (N, 6); limits unfiltered,
     NaN (``nan``) where the pose is outside the stroke.
     """
-    n = pose.shape[0]
-    rows = 5000  # the table a block at a time: no (N, 19) copy of the recording
-    with Path(path).open('wb') as stream:
-        stream.write((','.join(LIMITS_COLUMNS) + '\n').encode())
-        for start in range(0, n, rows):
-            part = slice(start, min(start + rows, n))
-            table = np.empty((part.stop - start, 19))
-            table[:, 0] = time_s[part]
-            table[:, 1:7] = pose[part]
-            table[:, 7::2] = lower[part]
-            table[:, 8::2] = upper[part]
-            for text in iter_rows_text(table, chunk_rows=rows):
-                stream.write(text)
+    with LimitsCsvWriter(path) as writer:
+        writer.write(time_s, pose, lower, upper)

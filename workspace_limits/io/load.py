@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 import warnings
 
 import numpy as np
@@ -182,19 +182,16 @@ def _finish_poses(name: str, kind: str, source: str, t_ns_or_s: FloatArray, pose
 
 # -------------------------------------------------------------------------- bags
 
-def load_bag(path: str | Path, geometry: PlatformGeometry, *, source: str = 'auto',
-             pose_topic: str | None = None, extensions_topic: str | None = None,
-             chunk_messages: int = CHUNK_MESSAGES, bulk: bool = True) -> Recording:
-    """Load a rosbag2 recording (directory, or a single .mcap / .db3 file).
+def bag_topics_plan(path: Path, source: str, pose_topic: str | None,
+                    extensions_topic: str | None
+                    ) -> tuple[dict[str, tuple[str, tuple[str, ...] | None]],
+                               Callable[[dict[str, str]], dict[str, str]], dict[str, str]]:
+    """Return (wanted, resolve, decided) for :func:`read_bag_topics` of a report's bag.
 
-    ``source``: ``'auto'`` (pose topic if the bag has it, else extensions),
-    ``'pose'`` or ``'extensions'``. Raises :class:`ReportInputError` naming the
-    problem (missing path, not a bag, no usable topic with the bag's topics listed,
-    corrupt file, malformed message). ``chunk_messages``: how many raw messages are
-    held before they are parsed; ``bulk``: finished MCAP files read in bulk
-    (:mod:`workspace_limits.io.mcap_scan`). The recording depends on neither.
+    ``resolve(topics)`` picks the pose source and the optional topics and raises
+    :class:`ReportInputError` naming what is missing; it records the source it chose
+    in ``decided['source']`` (``'pose'`` or ``'extensions'``).
     """
-    path = Path(path)
     if source not in ('auto', 'pose', 'extensions'):
         raise ReportInputError(f'--source must be pose or extensions, got {source!r}')
     pose_name = pose_topic or POSE_TOPIC
@@ -233,6 +230,23 @@ def load_bag(path: str | Path, geometry: PlatformGeometry, *, source: str = 'aut
                 chosen[key] = topic
         return {k: v for k, v in chosen.items() if v is not None}
 
+    return wanted, resolve, decided
+
+
+def load_bag(path: str | Path, geometry: PlatformGeometry, *, source: str = 'auto',
+             pose_topic: str | None = None, extensions_topic: str | None = None,
+             chunk_messages: int = CHUNK_MESSAGES, bulk: bool = True) -> Recording:
+    """Load a rosbag2 recording (directory, or a single .mcap / .db3 file).
+
+    ``source``: ``'auto'`` (pose topic if the bag has it, else extensions),
+    ``'pose'`` or ``'extensions'``. Raises :class:`ReportInputError` naming the
+    problem (missing path, not a bag, no usable topic with the bag's topics listed,
+    corrupt file, malformed message). ``chunk_messages``: how many raw messages are
+    held before they are parsed; ``bulk``: finished MCAP files read in bulk
+    (:mod:`workspace_limits.io.mcap_scan`). The recording depends on neither.
+    """
+    path = Path(path)
+    wanted, resolve, decided = bag_topics_plan(path, source, pose_topic, extensions_topic)
     topics, series = read_bag_topics(path, wanted, resolve, chunk_messages=chunk_messages,
                                      bulk=bulk)
     backwards: dict[str, int] = {}

@@ -311,10 +311,15 @@ class _TopicChunks:
         self.parts: list[tuple[IntArray, FloatArray]] = []
         self.count = 0
 
-    def flush(self, deserialize: Callable[[bytes, str], Any]) -> None:
+    def flush(self, deserialize: Callable[[bytes, str], Any],
+              sink: Sink | None = None) -> None:
         if self.raws:
-            self.parts.append(parse_values(self.raws, self.msgtype, self.topic, deserialize,
-                                           self.names, first_index=self.count))
+            part = parse_values(self.raws, self.msgtype, self.topic, deserialize,
+                                self.names, first_index=self.count)
+            if sink is not None:
+                sink(self.topic, None, *part)
+            else:
+                self.parts.append(part)
             self.count += len(self.raws)
             self.raws = []
 
@@ -366,27 +371,47 @@ class _Columns:
 Wanted = dict[str, tuple[str, tuple[str, ...] | None]]
 
 
+class StartOver(Exception):
+    """A sink cannot take the bag as it is read: the caller reads it another way.
+
+    Raised by :func:`read_bag_topics` when the bulk read fails after the sink got
+    rows, and by a sink itself (passed through unchanged).
+    """
+
+
+#: ``sink(topic, log_ns or None, t_ns, values)``: parsed messages of a topic handed on
+#: instead of kept (the streaming report, workspace_limits.io.spill). ``log_ns`` None:
+#: the rows are in rosbags' order already; else their log times, in the order read.
+Sink = Callable[[str, 'IntArray | None', IntArray, FloatArray], None]
+
+
 def _read_bulk(path: Path, chosen: dict[str, str], wanted: Wanted,
                deserialize: Callable[[bytes, str], Any], sort: bool,
-               expected: dict[str, int]) -> dict[str, Series]:
+               expected: dict[str, int], sink: Sink | None = None) -> dict[str, Series]:
     """Return {topic: Series} read from finished MCAP files in bulk (mcap_scan).
 
     ``expected``: message counts per topic from the bag's summary (0: unknown).
     Raises :class:`~workspace_limits.io.mcap_scan.NotBulkReadable` when the bag
-    must be read message by message instead.
+    must be read message by message instead. With ``sink`` the parsed rows go
+    there as they are read and nothing is returned.
     """
     from workspace_limits.io import mcap_scan
 
     files = mcap_scan.storage_order(path)
     kinds = {topic: wanted[key] for key, topic in chosen.items()}
-    columns = {t: _Columns(_width(*k), expected.get(t, 0)) for t, k in kinds.items()}
+    columns = {} if sink is not None else {
+        t: _Columns(_width(*k), expected.get(t, 0)) for t, k in kinds.items()}
+    counts = dict.fromkeys(kinds, 0)
 
     def consume(topic: str, rows: NDArray[np.uint8], log_ns: IntArray) -> None:
         msgtype, names = kinds[topic]
-        column = columns[topic]
         t_ns, values = parse_rows(rows, msgtype, topic, deserialize, names,
-                                  first_index=column.n)
-        column.append(log_ns, t_ns, values)
+                                  first_index=counts[topic])
+        counts[topic] += t_ns.size
+        if sink is not None:
+            sink(topic, log_ns, t_ns, values)
+        else:
+            columns[topic].append(log_ns, t_ns, values)
 
     try:
         mcap_scan.read_topics(files, {t: k[0] for t, k in kinds.items()}, consume)
@@ -394,7 +419,7 @@ def _read_bulk(path: Path, chosen: dict[str, str], wanted: Wanted,
         raise
     except Exception as exc:  # noqa: BLE001 - a damaged file: rosbags names the problem
         raise mcap_scan.NotBulkReadable(str(exc)) from None
-    out = {}
+    out: dict[str, Series] = {}
     for topic, column in columns.items():
         n = column.n
         log_ns, t_ns, values = column.log_ns[:n], column.t_ns[:n], column.values[:n]
@@ -464,7 +489,8 @@ def open_bag_reader(path: str | Path, *, prog: str = 'workspace_limits_report',
 def read_bag_topics(path: Path, wanted: dict[str, tuple[str, tuple[str, ...] | None]],
                     resolve: Callable[[dict[str, str]], dict[str, str]], *,
                     sort: bool = True, chunk_messages: int = CHUNK_MESSAGES,
-                    bulk: bool = True) -> tuple[dict[str, str], dict[str, Series]]:
+                    bulk: bool = True, sink: Sink | None = None
+                    ) -> tuple[dict[str, str], dict[str, Series]]:
     """Read topics of a bag into :class:`Series`.
 
     ``resolve(topics)`` gets ``{topic: msgtype}`` of the bag and returns
@@ -474,7 +500,10 @@ def read_bag_topics(path: Path, wanted: dict[str, tuple[str, tuple[str, ...] | N
     parsed every ``chunk_messages`` messages (memory: the arrays, not the bag);
     the result does not depend on it. ``bulk``: finished MCAP files are read
     chunk by chunk in bulk (:mod:`workspace_limits.io.mcap_scan`, the same result,
-    many times faster); other bags message by message through rosbags.
+    many times faster); other bags message by message through rosbags. ``sink``:
+    hand the parsed messages on (:data:`Sink`) instead of returning them (the
+    returned dict is then empty); the bulk read hands on the messages of each
+    chunk and message length in file order, the other read in rosbags' order.
     """
     try:
         with open_bag_reader(path) as reader:
@@ -496,11 +525,22 @@ def read_bag_topics(path: Path, wanted: dict[str, tuple[str, tuple[str, ...] | N
                     for conn in reader.connections:
                         counts[conn.topic] = counts.get(conn.topic, 0) + int(
                             getattr(conn, 'msgcount', 0) or 0)
+                    handed = [0]
+
+                    def bulk_sink(topic: str, log_ns: IntArray | None, t_ns: IntArray,
+                                  values: FloatArray) -> None:
+                        handed[0] += 1
+                        assert sink is not None
+                        sink(topic, log_ns, t_ns, values)
+
                     fast = _read_bulk(Path(reader.paths[0]), chosen, wanted, deserialize,
-                                      sort, counts)
+                                      sort, counts, bulk_sink if sink is not None else None)
                 except NotBulkReadable:
-                    pass
+                    if sink is not None and handed[0]:  # the sink has rows already
+                        raise StartOver('the bag cannot be read in bulk') from None
                 else:
+                    if sink is not None:
+                        return topics, {}
                     return topics, {key: fast[topic] for key, topic in chosen.items()}
             by_topic = {topic: _TopicChunks(topic, *wanted[key])
                         for key, topic in chosen.items()}
@@ -514,14 +554,16 @@ def read_bag_topics(path: Path, wanted: dict[str, tuple[str, tuple[str, ...] | N
                     held += 1
                     if held >= limit:
                         for chunks in by_topic.values():
-                            chunks.flush(deserialize)
+                            chunks.flush(deserialize, sink)
                         appends = {c.id: by_topic[c.topic].raws.append for c in conns}
                         held = 0
             for chunks in by_topic.values():
-                chunks.flush(deserialize)
+                chunks.flush(deserialize, sink)
+            if sink is not None:
+                return topics, {}
             parsed = {topic: chunks.series(sort) for topic, chunks in by_topic.items()}
             series = {key: parsed[topic] for key, topic in chosen.items()}
-    except ReportInputError:
+    except (ReportInputError, StartOver):
         raise
     except Exception as exc:  # noqa: BLE001 - rosbags/sqlite/mcap errors of a bad file
         text = str(exc).strip().splitlines()[0] if str(exc).strip() else ''

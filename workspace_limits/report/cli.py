@@ -26,8 +26,10 @@ from workspace_limits.io.reader import ReportInputError
 from workspace_limits.compute import make_settings, METHODS
 from workspace_limits.exact import LimitsError
 from workspace_limits.filtering import FilterError
-from workspace_limits.io.load import (EXTENSIONS_TOPIC, load_bag, load_extensions_csv,
+from workspace_limits.io.load import (EXTENSIONS_TOPIC, load_extensions_csv,
                                       load_poses_csv, POSE_TOPIC, Recording, static_pose)
+from workspace_limits.io.chunks import ChunkSource, info_of
+from workspace_limits.io.spill import open_recording
 from workspace_limits.report.pipeline import build_report, ReportOptions
 from workspace_limits.report.summary import FINDING_KINDS, Thresholds
 from workspace_limits.io.timeline import timeline_warning
@@ -235,11 +237,12 @@ def _thresholds(args: argparse.Namespace) -> Thresholds:
 
 
 def _load(kind: str, value: Any, params: MotionCueingParams, args: argparse.Namespace
-          ) -> Recording:
+          ) -> Recording | ChunkSource:
     geometry = params.platform
-    if kind == 'bag':
-        return load_bag(value, geometry, source=args.source, pose_topic=args.pose_topic,
-                        extensions_topic=args.extensions_topic)
+    if kind == 'bag':  # spilled to disk, handed out in chunks (workspace_limits/io/spill.py)
+        return open_recording(value, geometry, source=args.source,
+                              pose_topic=args.pose_topic,
+                              extensions_topic=args.extensions_topic)
     if kind == 'poses_csv':
         return load_poses_csv(value, geometry)
     if kind == 'extensions_csv':
@@ -260,18 +263,24 @@ def _run_one(kind: str, value: Any, out_dir: Path, params: MotionCueingParams,
 
     start = time.perf_counter()
     recording = _load(kind, value, params, args)
-    if recording.samples_used == 0:
-        raise ReportInputError(f'{value}: no usable pose sample (all '
-                               f'{recording.total_samples} skipped: '
-                               + ', '.join(f'{k} {v}' for k, v in recording.skipped.items())
-                               + ')')
-    warning = timeline_warning(recording.timeline)
-    if warning:  # one line, whatever --quiet says: the evaluation is of a part
-        sys.stderr.write(f'{PROG}: warning: {label}: {warning}\n')
-        sys.stderr.flush()
-    say(f'read {recording.samples_used} pose samples from {recording.source} '
-        f'({time.perf_counter() - start:.1f} s, {sum(recording.skipped.values())} skipped)')
-    return build_report(recording, params, options, out_dir, progress=say)
+    try:
+        info = recording.info if not isinstance(recording, Recording) else info_of(recording)
+        if info.samples_used == 0:
+            raise ReportInputError(f'{value}: no usable pose sample (all '
+                                   f'{info.total_samples} skipped: '
+                                   + ', '.join(f'{k} {v}' for k, v in info.skipped.items())
+                                   + ')')
+        warning = timeline_warning(info.timeline)
+        if warning:  # one line, whatever --quiet says: the evaluation is of a part
+            sys.stderr.write(f'{PROG}: warning: {label}: {warning}\n')
+            sys.stderr.flush()
+        say(f'read {info.samples_used} pose samples from {info.source} '
+            f'({time.perf_counter() - start:.1f} s, {sum(info.skipped.values())} skipped)')
+        return build_report(recording, params, options, out_dir, progress=say)
+    finally:
+        close = getattr(recording, 'close', None)
+        if close is not None:
+            close()
 
 
 def _worker(job: tuple[str, Any, Path, MotionCueingParams, ReportOptions,

@@ -4,7 +4,11 @@
 
 :func:`build_report` is what the CLI runs for each input and what the benchmark
 times: limits, ``limits.csv``, ``summary.json``, figures and ``report.md`` in one
-directory, with the wall time of each stage.
+directory, with the wall time of each stage. It takes the recording chunk by chunk
+(:mod:`workspace_limits.io.chunks`: a bag spilled to disk by
+:mod:`workspace_limits.io.spill`, or a recording in memory) and hands every chunk to
+each stage in turn, so what it holds is a chunk and the stages' accumulators, not
+the recording.
 """
 
 from __future__ import annotations
@@ -16,10 +20,13 @@ import time
 from typing import Any, Callable
 
 from motion_cueing.model.params import MotionCueingParams
-from workspace_limits.compute import compute_limits, LimitSettings
-from workspace_limits.io.csv_files import write_limits_csv
+from workspace_limits.compute import (chunk_limits, LimitSettings, neutral_limits,
+                                      TrajectoryLimits)
+from workspace_limits.io.chunks import (CHUNK_SAMPLES, ChunkSource, MARGIN_S, own_rows,
+                                        WholeSource)
+from workspace_limits.io.csv_files import LimitsCsvWriter
 from workspace_limits.io.load import Recording
-from workspace_limits.report.summary import evaluate, Thresholds
+from workspace_limits.report.summary import SummaryRun, Thresholds
 
 
 @dataclass(frozen=True)
@@ -33,59 +40,133 @@ class ReportOptions:
     animation_frames: int = 0  # > 0: animation.gif of at most this many frames (--animation)
 
 
-def build_report(recording: Recording, params: MotionCueingParams, options: ReportOptions,
-                 out_dir: Path, *, progress: Callable[[str], None] | None = None,
+class _Collect:
+    """A stage that still needs the whole recording: gathers the chunks, runs at the end."""
+
+    def __init__(self) -> None:
+        self.times: list[Any] = []
+        self.poses: list[Any] = []
+        self.limits: list[tuple[Any, Any, Any]] = []
+        self.signals: dict[str, list[tuple[Any, Any]]] = {}
+        self.chunk: Recording | None = None
+
+    def add(self, chunk: Recording, limits: TrajectoryLimits) -> None:
+        self.chunk = chunk
+        self.times.append(chunk.time_s)
+        self.poses.append(chunk.pose)
+        self.limits.append((limits.lower, limits.upper, limits.feasible))
+        for key, (t, v) in chunk.signals.items():
+            own = own_rows(chunk, t)
+            self.signals.setdefault(key, []).append((t[own], v[own]))
+
+    def whole(self, neutral: TrajectoryLimits) -> tuple[Recording, TrajectoryLimits]:
+        import numpy as np
+
+        assert self.chunk is not None
+        rec = Recording(
+            name=self.chunk.name, kind=self.chunk.kind, source=self.chunk.source,
+            time_s=np.concatenate(self.times), pose=np.concatenate(self.poses),
+            t0_ns=self.chunk.t0_ns, total_samples=self.chunk.total_samples,
+            skipped=dict(self.chunk.skipped), topics=dict(self.chunk.topics),
+            timeline=dict(self.chunk.timeline),
+            signals={k: (np.concatenate([p[0] for p in parts]),
+                         np.concatenate([p[1] for p in parts]))
+                     for k, parts in self.signals.items()})
+        lower, upper, feasible = (np.concatenate([part[i] for part in self.limits])
+                                  for i in range(3))
+        limits = TrajectoryLimits(lower, upper, feasible, neutral.neutral_lower,
+                                  neutral.neutral_upper, neutral.settings)
+        return rec, limits
+
+
+def build_report(recording: Recording | ChunkSource, params: MotionCueingParams,
+                 options: ReportOptions, out_dir: Path, *,
+                 progress: Callable[[str], None] | None = None,
                  timings: dict[str, float] | None = None) -> dict[str, Any]:
     """Compute and write the report of ``recording`` into ``out_dir``; return the summary.
 
-    ``timings`` (if given) receives the wall time of each stage, s: limits, csv,
-    summary, figures, animation (with ``options.animation_frames``), report_md.
+    ``recording``: a loaded :class:`Recording` or a :class:`ChunkSource` (a spilled
+    bag). ``timings`` (if given) receives the wall time of each stage, s: read,
+    limits, csv, summary, perception, figures, animation (with
+    ``options.animation_frames``), report_md.
     """
     say = progress or (lambda _msg: None)
     times: dict[str, float] = {} if timings is None else timings
+    for stage in ('read', 'limits', 'csv', 'summary'):
+        times[stage] = 0.0
     out_dir.mkdir(parents=True, exist_ok=True)
+    source = WholeSource(recording) if isinstance(recording, Recording) else recording
+    info = source.info
+    neutral = neutral_limits(params, options.settings)
+    evaluation = SummaryRun(params, options.thresholds)
+    stages: dict[str, Any] = {}
+    if options.perception:
+        stages['perception'] = _Collect()
+    if options.figures or options.animation_frames > 0:
+        stages['figures'] = _Collect()
+    for stage in stages:
+        times[stage] = 0.0
+    csv_path = out_dir / 'limits.csv'
+    csv_part = csv_path.with_name(csv_path.name + '.part')
+    clock = time.perf_counter()
+    with LimitsCsvWriter(csv_part) as csv:
+        for chunk in source.chunks(CHUNK_SAMPLES, MARGIN_S):
+            now = time.perf_counter()
+            times['read'] += now - clock
+            limits = chunk_limits(chunk.pose, params, options.settings, neutral)
+            clock, now = now, time.perf_counter()
+            times['limits'] += now - clock
+            csv.write(chunk.time_s, chunk.pose, limits.lower, limits.upper)
+            clock, now = now, time.perf_counter()
+            times['csv'] += now - clock
+            evaluation.add(chunk, limits)
+            clock, now = now, time.perf_counter()
+            times['summary'] += now - clock
+            for stage, run in stages.items():
+                run.add(chunk, limits)
+                clock, now = now, time.perf_counter()
+                times[stage] += now - clock
+            clock = now
+    csv_part.replace(csv_path)
+    say(f'limits of {info.samples_used} samples ({times["limits"]:.1f} s), limits.csv '
+        f'({times["csv"]:.1f} s)')
     start = time.perf_counter()
-    limits = compute_limits(recording, params, options.settings)
-    times['limits'] = time.perf_counter() - start
-    say(f'limits of {recording.samples_used} samples ({times["limits"]:.1f} s)')
-
-    start = time.perf_counter()
-    write_limits_csv(out_dir / 'limits.csv', recording.time_s, recording.pose,
-                     limits.lower, limits.upper)
-    times['csv'] = time.perf_counter() - start
-    say(f'limits.csv written ({times["csv"]:.1f} s)')
-
-    start = time.perf_counter()
-    summary = evaluate(recording, limits, options.thresholds, params)
-    times['summary'] = time.perf_counter() - start
+    summary = evaluation.result(info, neutral.settings)
+    times['summary'] += time.perf_counter() - start
     perception_figures: dict[str, str] = {}
     if options.perception:
         from workspace_limits.report.perception import add_perception
 
         start = time.perf_counter()
-        perception_figures = add_perception(recording, params, out_dir, summary,
+        whole, _ = stages['perception'].whole(neutral)
+        perception_figures = add_perception(whole, params, out_dir, summary,
                                             figures=options.figures)
-        times['perception'] = time.perf_counter() - start
+        del whole
+        times['perception'] += time.perf_counter() - start
 
     figures: dict[str, str] = {}
+    whole_fig: tuple[Recording, TrajectoryLimits] | None = None
     if options.figures:
         from workspace_limits.report.figures import all_figures
 
         start = time.perf_counter()
-        figures = all_figures(recording, limits, out_dir,
+        whole_fig = stages['figures'].whole(neutral)
+        figures = all_figures(whole_fig[0], whole_fig[1], out_dir,
                               filter_tau_s=options.settings.filter_tau_s,
                               stroke_m=params.platform.stroke_m,
                               usable_stroke_m=params.platform.usable_stroke_m,
                               near_limit_fraction=options.thresholds.near_limit_fraction,
                               gravity_mps2=params.gravity_mps2)
-        times['figures'] = time.perf_counter() - start
+        times['figures'] += time.perf_counter() - start
         say(f'{len(figures)} figures ({times["figures"]:.1f} s)')
     figures.update(perception_figures)
     if options.animation_frames > 0:
         from workspace_limits.report.animation import write_animation
 
         start = time.perf_counter()
-        figures.update(write_animation(recording, limits, params, out_dir,
+        if whole_fig is None:
+            whole_fig = stages['figures'].whole(neutral)
+        figures.update(write_animation(whole_fig[0], whole_fig[1], params, out_dir,
                                        findings=summary['findings'],
                                        max_frames=options.animation_frames))
         times['animation'] = time.perf_counter() - start

@@ -35,9 +35,10 @@ from workspace_limits.io.load import Recording
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from motion_cueing.model.params import MotionCueingParams
+    from workspace_limits.io.chunks import RecordingInfo
 
 __all__ = ['CRITERIA', 'DOF_UNITS', 'FINDING_KINDS', 'MAX_STROKE_FINDINGS', 'Thresholds',
-           'DofFigures', 'dof_figures', 'evaluate', 'evaluate_context']
+           'DofFigures', 'dof_figures', 'evaluate', 'evaluate_context', 'SummaryRun']
 
 #: Samples per chunk of the evaluation (:func:`evaluate`): its memory, not the length's.
 EVAL_CHUNK = 1 << 15
@@ -237,6 +238,67 @@ def evaluate_chunks(contexts: Any, criteria: tuple[Criterion, ...] = CRITERIA
     return _evaluation(findings, not_evaluated, dof.result(), criteria), outside
 
 
+class SummaryRun:
+    """``summary.json`` of a recording fed chunk by chunk (:mod:`workspace_limits.io.chunks`).
+
+    Each chunk is evaluated :data:`EVAL_CHUNK` samples at a time into the criteria's
+    accumulators (:func:`evaluate_chunks`); :meth:`result` adds what the recording's
+    :class:`~workspace_limits.io.chunks.RecordingInfo` says.
+    """
+
+    def __init__(self, params: MotionCueingParams | None = None,
+                 thresholds: Thresholds | None = None,
+                 criteria: tuple[Criterion, ...] = CRITERIA) -> None:
+        """Start before the first chunk; ``params`` None: the packaged defaults."""
+        if params is None:
+            from motion_cueing.model.params import load_params
+
+            params = load_params(None)
+        self.params = params
+        self.thresholds = thresholds or Thresholds()
+        self.criteria = criteria
+        self.run = CriteriaRun(criteria)
+        self.dof = DofFigures(self.run.accumulators.get('tracking'),
+                              self.run.accumulators.get('tilt'))
+        self.outside = 0
+        self.fed = False
+
+    def add(self, chunk: Recording, limits: TrajectoryLimits) -> None:
+        """Feed the next chunk and its limits (rows of the chunk)."""
+        n = chunk.samples_used
+        for start in range(0, max(n, 1), EVAL_CHUNK):
+            ctx = context_from_recording(chunk, limits, self.thresholds, self.params,
+                                         rows=slice(start, start + EVAL_CHUNK))
+            self.run.add(ctx)
+            self.dof.add(ctx)
+            self.outside += ctx.n - ctx.n_feasible
+        self.fed = True
+
+    def result(self, info: RecordingInfo, settings: Any) -> dict[str, Any]:
+        """Return the summary (NaN as None) of everything fed; ``settings``: the limits'."""
+        findings, not_evaluated = self.run.result()
+        result = _evaluation(findings, not_evaluated, self.dof.result(), self.criteria)
+        n = info.samples_used
+        skipped = dict(info.skipped)
+        med = info.median_dt_s
+        summary = {
+            'input': {'name': info.name, 'kind': info.kind, 'source': info.source,
+                      'topics': info.topics, 'signals': list(info.signal_keys)},
+            'samples_total': info.total_samples,
+            'samples_used': n,
+            'samples_skipped': int(sum(skipped.values())),
+            'skipped_by_reason': skipped,
+            'samples_outside_stroke': int(self.outside),
+            'duration_s': float(info.last_time_s - info.first_time_s) if n else 0.0,
+            'rate_hz': float(1.0 / med) if n >= 2 and med > 0 else None,
+            'start_stamp_ns': info.t0_ns,
+            'timeline': info.timeline,
+            'settings': {**asdict(settings), 'thresholds': asdict(self.thresholds)},
+            **result,
+        }
+        return _clean(summary)
+
+
 def evaluate(recording: Recording, limits: TrajectoryLimits,
              thresholds: Thresholds | None = None,
              params: MotionCueingParams | None = None) -> dict[str, Any]:
@@ -244,31 +306,10 @@ def evaluate(recording: Recording, limits: TrajectoryLimits,
 
     ``params``: the report's parameters file (tilt time constants, geometry); None:
     the packaged defaults. Keys are documented in docs/report.md. NaN values become
-    ``None`` (JSON null).
+    ``None`` (JSON null). The recording as one chunk of :class:`SummaryRun`.
     """
-    th = thresholds or Thresholds()
-    t = recording.time_s
-    n = int(t.size)
-    chunks = (context_from_recording(recording, limits, th, params,
-                                     rows=slice(start, start + EVAL_CHUNK))
-              for start in range(0, max(n, 1), EVAL_CHUNK))
-    result, outside = evaluate_chunks(chunks)
-    skipped = dict(recording.skipped)
-    duration = float(t[-1] - t[0]) if n else 0.0
-    summary = {
-        'input': {'name': recording.name, 'kind': recording.kind, 'source': recording.source,
-                  'topics': recording.topics, 'signals': sorted(recording.signals)},
-        'samples_total': recording.total_samples,
-        'samples_used': n,
-        'samples_skipped': int(sum(skipped.values())),
-        'skipped_by_reason': skipped,
-        'samples_outside_stroke': int(outside),
-        'duration_s': duration,
-        'rate_hz': float(1.0 / np.median(np.diff(t))) if n >= 2 and np.median(np.diff(t)) > 0
-        else None,
-        'start_stamp_ns': recording.t0_ns,
-        'timeline': recording.timeline,
-        'settings': {**asdict(limits.settings), 'thresholds': asdict(th)},
-        **result,
-    }
-    return _clean(summary)
+    from workspace_limits.io.chunks import info_of
+
+    run = SummaryRun(params, thresholds)
+    run.add(recording, limits)
+    return run.result(info_of(recording), limits.settings)
