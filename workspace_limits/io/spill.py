@@ -404,7 +404,7 @@ def spill_bag(path: str | Path, geometry: PlatformGeometry, *, source: str = 'au
     """
     path = Path(path)
     wanted, resolve, decided = bag_topics_plan(path, source, pose_topic, extensions_topic)
-    tmp = tempfile.TemporaryDirectory(prefix='workspace_limits_', dir=directory)
+    tmp = tempfile.TemporaryDirectory(prefix='.spill-', dir=directory)
     spill = _Spill(Path(tmp.name), geometry, decided)
 
     def plan(topics: dict[str, str]) -> dict[str, str]:

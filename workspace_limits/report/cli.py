@@ -236,13 +236,16 @@ def _thresholds(args: argparse.Namespace) -> Thresholds:
                       tracking_rms_fraction=args.tracking_rms_fraction)
 
 
-def _load(kind: str, value: Any, params: MotionCueingParams, args: argparse.Namespace
-          ) -> Recording | ChunkSource:
+def _load(kind: str, value: Any, params: MotionCueingParams, args: argparse.Namespace,
+          out_dir: Path) -> Recording | ChunkSource:
     geometry = params.platform
-    if kind == 'bag':  # spilled to disk, handed out in chunks (workspace_limits/io/spill.py)
+    if kind == 'bag':
+        # Spilled into the output directory (not /tmp, often memory), handed out in
+        # chunks, removed after the report (workspace_limits/io/spill.py).
+        out_dir.mkdir(parents=True, exist_ok=True)
         return open_recording(value, geometry, source=args.source,
                               pose_topic=args.pose_topic,
-                              extensions_topic=args.extensions_topic)
+                              extensions_topic=args.extensions_topic, directory=out_dir)
     if kind == 'poses_csv':
         return load_poses_csv(value, geometry)
     if kind == 'extensions_csv':
@@ -262,7 +265,7 @@ def _run_one(kind: str, value: Any, out_dir: Path, params: MotionCueingParams,
             sys.stdout.flush()
 
     start = time.perf_counter()
-    recording = _load(kind, value, params, args)
+    recording = _load(kind, value, params, args, out_dir)
     try:
         info = recording.info if not isinstance(recording, Recording) else info_of(recording)
         if info.samples_used == 0:
