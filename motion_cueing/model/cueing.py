@@ -268,6 +268,10 @@ class CueingPipeline:
 
             self._ck = ck
             self._kernel = ck.kernel_for(self.washout)
+            if self._kernel is not None:  # the adaptive washout (kernel_tilt_rate)
+                w = self.washout.params
+                # its tilt-rate gains as plain floats: the same products, no numpy call
+                self._tilt_gains = (-w.lateral.gamma, w.longitudinal.gamma)
             self._pipeline_params = ck.pack_pipeline(params, stroke,
                                                      self.quiescent_extensions_m,
                                                      MAX_SUBSTEP_S)
@@ -442,8 +446,8 @@ class CueingPipeline:
             platform_acceleration_mps2=out[ck.O_ACC:ck.O_ACC + 3],
             tilt_target_rad=out[ck.O_TILT:ck.O_TILT + 2],
             gains=out[ck.O_GAINS:ck.O_GAINS + 6],
-            tilt_rate_radps=_readonly(kernel_tilt_rate(self.washout,
-                                                       out[ck.O_AI:ck.O_AI + 3])),
+            tilt_rate_radps=_readonly((self._tilt_gains[0] * float(out[ck.O_AI + 1]),
+                                       self._tilt_gains[1] * float(out[ck.O_AI]))),
         )
 
     def _step_mpc(self, f_cg: FloatArray, omega: FloatArray, dt: float,

@@ -17,7 +17,7 @@ from motion_cueing.model.washout import AdaptiveWashout, GAIN_INDEX
 FIELDS = ('pose_command', 'extensions_command_m', 'extensions_clamped', 'f_centroid_mps2',
           'f_scaled_mps2', 'omega_scaled_radps', 'a_inertial_mps2',
           'euler_rates_input_radps', 'platform_acceleration_mps2', 'tilt_target_rad',
-          'gains')
+          'gains', 'tilt_rate_radps')
 SIM_FIELDS = ('f_centroid', 'f_scaled', 'omega_scaled', 'a_inertial', 'euler_rates_input',
               'platform_acceleration', 'pose_command', 'extensions_command',
               'extensions_feedback', 'pose', 'tilt_target', 'gains')
