@@ -29,7 +29,9 @@ from motion_cueing.model.params import MotionCueingParams
 from motion_cueing.view.scene import (BadPoseError, DofLimits, LINE_LIST, LINE_LOOP, Lines, Scene,
                                       SceneBuilder, Text, Triangles)
 from workspace_limits.compute import TrajectoryLimits
+from workspace_limits.io.chunks import RecordingInfo, WholeSource
 from workspace_limits.io.load import Recording
+from workspace_limits.report.figures import limits_rows
 
 FloatArray = NDArray[np.float64]
 
@@ -208,6 +210,53 @@ def _latest(signal: tuple[FloatArray, FloatArray] | None, t_s: float) -> FloatAr
     return values[k] if k >= 0 else None
 
 
+class AnimationFrames:
+    """The samples the animation draws, collected as a recording's chunks pass.
+
+    ``info``: the whole recording; the frames are :func:`frame_indices` of its
+    ``samples_used``, so at most ``max_frames`` samples are held: per frame its time,
+    pose, limits and the latest pose command at or before it (the chunk's signal
+    holds that sample, :mod:`workspace_limits.io.chunks`). :meth:`add` each chunk
+    with the limits of its rows, then :meth:`finish`.
+    """
+
+    def __init__(self, info: RecordingInfo, neutral_lower: FloatArray,
+                 neutral_upper: FloatArray, *, max_frames: int = MAX_FRAMES) -> None:
+        """Start with no frame sample."""
+        self.info = info
+        self.neutral_lower = np.array(neutral_lower, dtype=np.float64).reshape(6)
+        self.neutral_upper = np.array(neutral_upper, dtype=np.float64).reshape(6)
+        self.frames = frame_indices(info.samples_used, max_frames)
+        m = self.frames.size
+        self.time_s = np.full(m, np.nan)
+        self.pose = np.full((m, 6), np.nan)
+        self.lower = np.full((m, 6), np.nan)
+        self.upper = np.full((m, 6), np.nan)
+        self.command: list[FloatArray | None] = [None] * m
+        self.rows = 0
+
+    def add(self, chunk: Recording, chunk_limits: TrajectoryLimits) -> None:
+        """Keep the frame samples among the chunk's rows (the next ``samples_used``)."""
+        n = chunk.samples_used
+        a, b = np.searchsorted(self.frames, [self.rows, self.rows + n])
+        local = self.frames[a:b] - self.rows
+        self.time_s[a:b] = chunk.time_s[local]
+        self.pose[a:b] = chunk.pose[local]
+        self.lower[a:b] = chunk_limits.lower[local]
+        self.upper[a:b] = chunk_limits.upper[local]
+        command = chunk.signal('pose_command')
+        for j, k in zip(range(a, b), local):
+            latest = _latest(command, float(chunk.time_s[k]))
+            self.command[j] = None if latest is None else np.array(latest, dtype=np.float64)
+        self.rows += n
+
+    def finish(self, params: MotionCueingParams, out_dir: Path, *,
+               findings: Sequence[dict[str, Any]] = (), usable_stroke_m: float | None = None
+               ) -> dict[str, str]:
+        """Write the animation into ``out_dir``; return {key: file name} (:func:`write_animation`)."""
+        return _write(self, params, out_dir, findings=findings, usable_stroke_m=usable_stroke_m)
+
+
 def write_animation(recording: Recording, limits: TrajectoryLimits, params: MotionCueingParams,
                     out_dir: Path, *, findings: Sequence[dict[str, Any]] = (),
                     max_frames: int = MAX_FRAMES, usable_stroke_m: float | None = None
@@ -215,32 +264,50 @@ def write_animation(recording: Recording, limits: TrajectoryLimits, params: Moti
     """Write the animation of ``recording`` into ``out_dir``; return {key: file name}.
 
     Keys: ``animation`` (the GIF), ``animation_mp4`` (where ffmpeg exists),
-    ``animation_still``.
+    ``animation_still``. :class:`AnimationFrames` fed with the recording's chunks.
     """
+    source = WholeSource(recording)
+    frames = AnimationFrames(source.info, limits.neutral_lower, limits.neutral_upper,
+                             max_frames=max_frames)
+    row = 0
+    for chunk in source.chunks():
+        rows = slice(row, row + chunk.samples_used)
+        frames.add(chunk, limits_rows(limits, rows))
+        row = rows.stop
+    return frames.finish(params, out_dir, findings=findings, usable_stroke_m=usable_stroke_m)
+
+
+def _write(frames: AnimationFrames, params: MotionCueingParams, out_dir: Path, *,
+           findings: Sequence[dict[str, Any]], usable_stroke_m: float | None) -> dict[str, str]:
+    """Draw and write the frames of :class:`AnimationFrames` (frame i: its i-th sample)."""
     from matplotlib import animation as mpl_animation
 
     plt = _pyplot()
+    if frames.frames.size == 0:
+        raise ValueError('no pose sample: nothing to animate')
+    if frames.rows < frames.info.samples_used:
+        raise ValueError(f'the animation needs every chunk: {frames.rows} of '
+                         f'{frames.info.samples_used} pose rows fed')
     builder = SceneBuilder(params.platform, usable_stroke_m=usable_stroke_m,
-                           neutral_lower=limits.neutral_lower, neutral_upper=limits.neutral_upper)
-    command = recording.signal('pose_command')
-    frames = frame_indices(recording.samples_used, max_frames)
-    t = recording.time_s
-    span_s = float(t[frames[-1]] - t[frames[0]]) if frames.size > 1 else 0.0
-    speed = span_s / ((frames.size - 1) / FPS) if frames.size > 1 else 1.0
+                           neutral_lower=frames.neutral_lower, neutral_upper=frames.neutral_upper)
+    t = frames.time_s
+    count = t.size
+    span_s = float(t[-1] - t[0]) if count > 1 else 0.0
+    speed = span_s / ((count - 1) / FPS) if count > 1 else 1.0
 
     def scene_at(k: int) -> tuple[Scene, list[str], float]:
         try:
-            achieved = builder.state(recording.pose[k])
+            achieved = builder.state(frames.pose[k])
         except BadPoseError:
             achieved = None
         ghost = None
-        cmd = _latest(command, float(t[k]))
+        cmd = frames.command[k]
         if cmd is not None:
             try:
                 ghost = builder.state(cmd)
             except BadPoseError:
                 ghost = None
-        lim = DofLimits(recording.pose[k], limits.lower[k], limits.upper[k])
+        lim = DofLimits(frames.pose[k], frames.lower[k], frames.upper[k])
         notes = _findings_at(findings, float(t[k]))
         use = float(np.max(achieved.stroke_use)) if achieved is not None else -1.0
         return builder.scene(achieved, ghost, lim, notes), notes, use
@@ -252,9 +319,9 @@ def write_animation(recording: Recording, limits: TrajectoryLimits, params: Moti
     ax.set_aspect('equal')
     ax.axis('off')
     # One fixed view on the base, the bars and every upper joint of every frame.
-    first, _, _ = scene_at(int(frames[0]))
-    vectors = actuator_vectors(np.where(np.isfinite(recording.pose[frames]),
-                                        recording.pose[frames], 0.0), params.platform)
+    first, _, _ = scene_at(0)
+    vectors = actuator_vectors(np.where(np.isfinite(frames.pose), frames.pose, 0.0),
+                               params.platform)
     corners = np.vstack([it.points_m if not isinstance(it, Text) else it.position_m[None]
                          for it in first.items if it.group != 'findings']
                         + [(vectors + params.platform.lower_joints_base_m).reshape(-1, 3)])
@@ -277,8 +344,8 @@ def write_animation(recording: Recording, limits: TrajectoryLimits, params: Moti
     def render(k: int) -> float:
         scene, notes, use = scene_at(k)
         moving[:] = painter.draw(scene) + [title, caption]
-        title.set_text(f'{recording.name}: t = {t[k]:6.2f} s'
-                       + (f'  (played {speed:.1f}x)' if frames.size > 1 else '')
+        title.set_text(f'{frames.info.name}: t = {t[k]:6.2f} s'
+                       + (f'  (played {speed:.1f}x)' if count > 1 else '')
                        + f'   max stroke use {max(use, 0.0):.0%}')
         shown = notes[:MAX_CAPTION_LINES]
         if len(notes) > len(shown):
@@ -289,7 +356,7 @@ def write_animation(recording: Recording, limits: TrajectoryLimits, params: Moti
     # The fixed parts are drawn once; each frame restores them and draws the rest
     # over them (matplotlib's blitting): a full redraw per frame took three times as
     # long.
-    render(int(frames[0]))
+    render(0)
     for art in moving:
         art.set_visible(False)
     fig.canvas.draw()
@@ -301,8 +368,8 @@ def write_animation(recording: Recording, limits: TrajectoryLimits, params: Moti
     uses = []
     images = []
     palette = None
-    for k in frames:
-        uses.append(render(int(k)))
+    for k in range(count):
+        uses.append(render(k))
         fig.canvas.restore_region(background)
         for art in moving:
             fig.draw_artist(art)
@@ -319,12 +386,12 @@ def write_animation(recording: Recording, limits: TrajectoryLimits, params: Moti
         mp4 = out_dir / 'animation.mp4'
         ffmpeg = mpl_animation.FFMpegWriter(fps=FPS)
         with ffmpeg.saving(fig, str(mp4), dpi=80):
-            for k in frames:
-                render(int(k))
+            for k in range(count):
+                render(k)
                 ffmpeg.grab_frame(facecolor=fig.get_facecolor())
         out['animation_mp4'] = mp4.name
     still = out_dir / 'animation_still.png'
-    render(int(frames[int(np.argmax(uses))]))
+    render(int(np.argmax(uses)))
     fig.savefig(still, dpi=110, facecolor=fig.get_facecolor())
     out['animation_still'] = still.name
     plt.close(fig)
