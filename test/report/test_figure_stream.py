@@ -63,7 +63,8 @@ def _synthetic(n, *, seed=0, kind='bag', signals=True):
         for i, (key, width) in enumerate(WIDTHS.items()):
             step = 0.004 + 0.003 * i
             ts = np.arange(-1.0, t[-1] + 1.0, step)
-            vs = np.sin(np.outer(ts, np.arange(1, width + 1) * 0.37)) + rng.normal(0, 0.1, (ts.size, width))
+            vs = (np.sin(np.outer(ts, np.arange(1, width + 1) * 0.37))
+                  + rng.normal(0, 0.1, (ts.size, width)))
             vs[rng.integers(ts.size), rng.integers(width)] = 5.0 + i
             vs[rng.integers(ts.size), rng.integers(width)] = -5.0 - i
             rec.signals[key] = (ts, vs)

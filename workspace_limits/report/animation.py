@@ -253,7 +253,7 @@ class AnimationFrames:
     def finish(self, params: MotionCueingParams, out_dir: Path, *,
                findings: Sequence[dict[str, Any]] = (), usable_stroke_m: float | None = None
                ) -> dict[str, str]:
-        """Write the animation into ``out_dir``; return {key: file name} (:func:`write_animation`)."""
+        """Write the animation into ``out_dir``; return {key: file name}."""
         return _write(self, params, out_dir, findings=findings, usable_stroke_m=usable_stroke_m)
 
 
