@@ -12,7 +12,9 @@ which is far cheaper than mplot3d. At most ``max_frames`` frames (150) are taken
 evenly from the recording and played at 20 frames per second, so a long recording
 plays faster than real time (the title says how much). Writes ``animation.gif``
 (Pillow), ``animation.mp4`` too where ffmpeg is installed, and
-``animation_still.png``: the frame of the largest stroke use.
+``animation_still.png``: the frame of the largest stroke use. The frames are known
+before the recording is read, so :class:`AnimationFrames` keeps only their samples as
+the chunks pass (:mod:`workspace_limits.io.chunks`).
 """
 
 from __future__ import annotations
