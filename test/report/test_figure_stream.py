@@ -221,7 +221,7 @@ def test_every_figure_file_of_a_bag_a_pose_csv_and_a_static_pose(tmp_path):
             assert min(_png_size(out / file)) >= 400
         if name == 'pose':  # the static pose's figure: its one row is held
             figs = _figure_set(rec, limits, 1)
-            pose, lower, upper, feasible = figs._static_row
+            pose, lower, upper, feasible = figs.static_row
             np.testing.assert_array_equal(lower, limits.lower[0])
             assert feasible and figs.series()['pose'][0].size == 0
 

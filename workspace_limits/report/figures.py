@@ -180,7 +180,8 @@ class FigureSet:
         #: ``np.nanmax(available range %, initial=0)`` of every row fed.
         self.max_available_pct = 0.0
         self.rows = 0
-        self._static_row: tuple[FloatArray, FloatArray, FloatArray, bool] | None = None
+        #: Of a static pose: (pose, lower, upper (6,), feasible) of its first row.
+        self.static_row: tuple[FloatArray, FloatArray, FloatArray, bool] | None = None
 
     def add(self, chunk: Recording, chunk_limits: TrajectoryLimits) -> None:
         """Feed the next chunk and the limits of its rows (``lower``/``upper`` (n, 6))."""
@@ -190,8 +191,8 @@ class FigureSet:
                              f'{chunk_limits.lower.shape} / {chunk_limits.upper.shape}')
         self.rows += n
         if self.static:
-            if self._static_row is None and n:
-                self._static_row = (chunk.pose[0].copy(), chunk_limits.lower[0].copy(),
+            if self.static_row is None and n:
+                self.static_row = (chunk.pose[0].copy(), chunk_limits.lower[0].copy(),
                                     chunk_limits.upper[0].copy(),
                                     bool(chunk_limits.feasible[0]))
             return
@@ -284,9 +285,9 @@ class FigureSet:
         range faint behind for comparison; translations in m, rotations in deg. The
         axes hold every bar and label with a margin.
         """
-        if self._static_row is None:
+        if self.static_row is None:
             raise ValueError('no pose sample was fed: nothing to draw')
-        pose, lower, upper, feasible = self._static_row
+        pose, lower, upper, feasible = self.static_row
         plt = _pyplot()
         fig, axes = plt.subplots(1, 2, figsize=(12, 5), layout='constrained')
         for ax, ks, unit in ((axes[0], (0, 1, 2), 'm'), (axes[1], (3, 4, 5), 'deg')):
