@@ -193,8 +193,8 @@ class FigureSet:
         if self.static:
             if self.static_row is None and n:
                 self.static_row = (chunk.pose[0].copy(), chunk_limits.lower[0].copy(),
-                                    chunk_limits.upper[0].copy(),
-                                    bool(chunk_limits.feasible[0]))
+                                   chunk_limits.upper[0].copy(),
+                                   bool(chunk_limits.feasible[0]))
             return
         if n:
             lower, upper = chunk_limits.lower, chunk_limits.upper
