@@ -102,8 +102,21 @@ def build_report(recording: Recording | ChunkSource, params: MotionCueingParams,
     stages: dict[str, Any] = {}
     if options.perception:
         stages['perception'] = _Collect()
-    if options.figures or options.animation_frames > 0:
-        stages['figures'] = _Collect()
+    if options.figures:
+        from workspace_limits.report.figures import FigureSet
+
+        stages['figures'] = FigureSet(
+            info, neutral.neutral_lower, neutral.neutral_upper, options.settings,
+            filter_tau_s=options.settings.filter_tau_s, stroke_m=params.platform.stroke_m,
+            usable_stroke_m=params.platform.usable_stroke_m,
+            near_limit_fraction=options.thresholds.near_limit_fraction,
+            gravity_mps2=params.gravity_mps2)
+    if options.animation_frames > 0:
+        from workspace_limits.report.animation import AnimationFrames
+
+        stages['animation'] = AnimationFrames(info, neutral.neutral_lower,
+                                              neutral.neutral_upper,
+                                              max_frames=options.animation_frames)
     for stage in stages:
         times[stage] = 0.0
     csv_path = out_dir / 'limits.csv'
@@ -145,31 +158,17 @@ def build_report(recording: Recording | ChunkSource, params: MotionCueingParams,
         times['perception'] += time.perf_counter() - start
 
     figures: dict[str, str] = {}
-    whole_fig: tuple[Recording, TrajectoryLimits] | None = None
     if options.figures:
-        from workspace_limits.report.figures import all_figures
-
         start = time.perf_counter()
-        whole_fig = stages['figures'].whole(neutral)
-        figures = all_figures(whole_fig[0], whole_fig[1], out_dir,
-                              filter_tau_s=options.settings.filter_tau_s,
-                              stroke_m=params.platform.stroke_m,
-                              usable_stroke_m=params.platform.usable_stroke_m,
-                              near_limit_fraction=options.thresholds.near_limit_fraction,
-                              gravity_mps2=params.gravity_mps2)
+        figures = stages['figures'].finish(out_dir)
         times['figures'] += time.perf_counter() - start
         say(f'{len(figures)} figures ({times["figures"]:.1f} s)')
     figures.update(perception_figures)
     if options.animation_frames > 0:
-        from workspace_limits.report.animation import write_animation
-
         start = time.perf_counter()
-        if whole_fig is None:
-            whole_fig = stages['figures'].whole(neutral)
-        figures.update(write_animation(whole_fig[0], whole_fig[1], params, out_dir,
-                                       findings=summary['findings'],
-                                       max_frames=options.animation_frames))
-        times['animation'] = time.perf_counter() - start
+        figures.update(stages['animation'].finish(params, out_dir,
+                                                  findings=summary['findings']))
+        times['animation'] += time.perf_counter() - start
         say(f'animation.gif ({times["animation"]:.1f} s)')
     summary['figures'] = figures
     summary['settings']['config'] = params.source
