@@ -87,7 +87,7 @@ class _Buffer:
             del self.v[:drop]
 
 
-class _Filters:
+class ChannelFilters:
     """The channel filters (lfilter form) of the models, state carried between calls."""
 
     def __init__(self, tfs: list[tuple[FloatArray, FloatArray]], dt_s: float,
@@ -139,9 +139,9 @@ class IncrementalPerception:
         self._dt: float | None = None
         self._w = 0
         self._sources: dict[str, bool] | None = None
-        self._air: _Filters | None = None
-        self._sim: _Filters | None = None
-        self._tilt: _Filters | None = None
+        self._air: ChannelFilters | None = None
+        self._sim: ChannelFilters | None = None
+        self._tilt: ChannelFilters | None = None
         self._omega: list[FloatArray] = []  # interpolated rates on the grid (derivatives)
         self._omega_from = 0  # grid index of self._omega[0]
 
@@ -196,8 +196,8 @@ class IncrementalPerception:
         self._w = window_samples(p.differentiation_window_s, self._dt, self._order, 1 << 30)
         self._coef = [signal.savgol_coeffs(self._w, self._order, deriv=d, delta=self._dt,
                                            use='dot') for d in (1, 2)]
-        self._air = _Filters(self._tfs, self._dt, self.rest)
-        self._sim = _Filters(self._tfs, self._dt, self.rest)
+        self._air = ChannelFilters(self._tfs, self._dt, self.rest)
+        self._sim = ChannelFilters(self._tfs, self._dt, self.rest)
         return True
 
     def _derivatives(self, x: FloatArray, j: int, offset: int, final: bool
@@ -269,7 +269,7 @@ class IncrementalPerception:
                              'tilt': bool(self.tilt_rate.t)}
             if self._sources['tilt']:
                 assert self._dt is not None
-                self._tilt = _Filters(self._tfs[3:], self._dt, np.zeros(3))
+                self._tilt = ChannelFilters(self._tfs[3:], self._dt, np.zeros(3))
         src = self._sources
         # Rates on the grid up to the last row the derivatives need.
         last_needed = min(max(stop - 1 + h, w - 1), n_grid - 1)
@@ -357,4 +357,4 @@ class IncrementalPerception:
         return None if self._sources is None else dict(self._sources)
 
 
-__all__ = ['IncrementalPerception', 'ROW_WIDTH']
+__all__ = ['ChannelFilters', 'IncrementalPerception', 'ROW_WIDTH']

@@ -157,8 +157,17 @@ def _fractional_correlation(x: FloatArray, y: FloatArray, m: int, fractions: Flo
     xs = x[lo:hi] - x[lo:hi].mean()
     u = y[lo + m:hi + m] - y[lo + m:hi + m].mean()
     v = y[lo + m + 1:hi + m + 1] - y[lo + m + 1:hi + m + 1].mean()
-    sxx, sxu, sxv = float(xs @ xs), float(xs @ u), float(xs @ v)
-    suu, svv, suv = float(u @ u), float(v @ v), float(u @ v)
+    return fractional_from_sums(float(xs @ xs), float(xs @ u), float(xs @ v), float(u @ u),
+                                float(v @ v), float(u @ v), fractions)
+
+
+def fractional_from_sums(sxx: float, sxu: float, sxv: float, suu: float, svv: float,
+                         suv: float, fractions: FloatArray) -> FloatArray:
+    """Return :func:`_fractional_correlation` from its six centred sums, (F,).
+
+    ``x`` against ``u`` = y at the whole lag and ``v`` = y one sample later, each
+    centred over the common samples: corr(x, (1 - f) u + f v) for each fraction f.
+    """
     f = fractions
     den = sxx * ((1 - f) ** 2 * suu + 2 * f * (1 - f) * suv + f ** 2 * svv)
     with np.errstate(invalid='ignore', divide='ignore'):
@@ -363,7 +372,65 @@ def finding_mask(cmp: PerceptionComparison, kinds: tuple[str, ...] = SAMPLE_KIND
     return out
 
 
-def _run_findings(cmp: PerceptionComparison, kind: str, describe: Callable[..., str],
+def _describe_false(e: dict[str, Any], k: int) -> str:
+    return (f'{e["dof"]}: the simulator pilot feels {_fmt(e["simulator_peak"], k)} '
+            f'(threshold {_fmt(e["threshold"], k)}) from t = {e["t_s"]:.2f} to '
+            f'{e["t_end_s"]:.2f} s, opposite to the airplane pilot '
+            f'({_fmt(e["airplane_peak"], k)}): a false cue')
+
+
+def _describe_spurious(e: dict[str, Any], k: int) -> str:
+    return (f'{e["dof"]}: the simulator pilot feels {_fmt(e["simulator_peak"], k)} '
+            f'(threshold {_fmt(e["threshold"], k)}) from t = {e["t_s"]:.2f} to '
+            f'{e["t_end_s"]:.2f} s where the airplane pilot feels nothing: a spurious '
+            'cue')
+
+
+def _describe_missing(e: dict[str, Any], k: int) -> str:
+    return (f'{e["dof"]}: the airplane pilot feels {_fmt(e["airplane_peak"], k)} from '
+            f't = {e["t_s"]:.2f} to {e["t_end_s"]:.2f} s, the simulator pilot stays '
+            f'below the {_fmt(e["threshold"], k)} threshold: a missing cue')
+
+
+def _describe_tilt(e: dict[str, Any], k: int) -> str:
+    return (f'{e["dof"]}: the cab\'s tilt-coordination rotation is felt '
+            f'({_fmt(e["simulator_peak"], k)}, threshold {_fmt(e["threshold"], k)}) '
+            f'from t = {e["t_s"]:.2f} to {e["t_end_s"]:.2f} s while the airplane\'s '
+            'is not: the tilt is noticed (slow the tilt rate)')
+
+
+#: The one-line message of a run finding of each of :data:`SAMPLE_KINDS`.
+DESCRIBE: dict[str, Callable[[dict[str, Any], int], str]] = {
+    'false_cue': _describe_false, 'spurious_cue': _describe_spurious,
+    'missing_cue': _describe_missing, 'tilt_perceived': _describe_tilt}
+
+
+def run_entry(kind: str, k: int, t_s: float, t_end_s: float, samples: int, dt_s: float,
+              threshold: float, simulator_peak: float, simulator_peak_t_s: float,
+              airplane_peak: float, airplane_peak_t_s: float) -> dict[str, Any]:
+    """Return the finding of one run of ``kind`` on channel ``k`` (``samples`` long)."""
+    entry: dict[str, Any] = {
+        'kind': kind, 'dof': CHANNELS[k], 'channel': CHANNELS[k], 't_s': float(t_s),
+        't_end_s': float(t_end_s), 'duration_s': float(samples * dt_s),
+        'unit': CHANNEL_UNITS[k], 'threshold': float(threshold),
+        'simulator_peak': float(simulator_peak), 'simulator_peak_t_s': float(simulator_peak_t_s),
+        'airplane_peak': float(airplane_peak), 'airplane_peak_t_s': float(airplane_peak_t_s),
+    }
+    entry['size'] = abs(float(airplane_peak) if kind == 'missing_cue'
+                        else float(simulator_peak))
+    entry['message'] = DESCRIBE[kind](entry, k)
+    return entry
+
+
+def more_runs_entry(kind: str, name: str, t_s: float, t_end_s: float, runs: int
+                    ) -> dict[str, Any]:
+    """Return the entry counting the ``runs`` of ``kind`` on ``name`` beyond the cap."""
+    return {'kind': kind, 'dof': name, 'channel': name, 't_s': float(t_s),
+            't_end_s': float(t_end_s), 'runs': runs,
+            'message': f'{runs} more {kind} runs on {name}'}
+
+
+def _run_findings(cmp: PerceptionComparison, kind: str,
                   channels: tuple[str, ...] = CHANNELS,
                   max_per_channel: int | None = MAX_FINDINGS_PER_CHANNEL
                   ) -> list[dict[str, Any]]:
@@ -384,71 +451,39 @@ def _run_findings(cmp: PerceptionComparison, kind: str, describe: Callable[..., 
             seg = slice(i, j)
             m_s = i + int(np.argmax(np.abs(s[seg, k])))
             m_a = i + int(np.argmax(np.abs(a[seg, k])))
-            entry: dict[str, Any] = {
-                'kind': kind, 'dof': name, 'channel': name, 't_s': float(t[i]),
-                't_end_s': float(t[j - 1]), 'duration_s': float((j - i) * dt),
-                'unit': CHANNEL_UNITS[k], 'threshold': float(cmp.threshold[k]),
-                'simulator_peak': float(s[m_s, k]), 'simulator_peak_t_s': float(t[m_s]),
-                'airplane_peak': float(a[m_a, k]), 'airplane_peak_t_s': float(t[m_a]),
-            }
-            entry['size'] = abs(float(a[m_a, k]) if kind == 'missing_cue'
-                                else float(s[m_s, k]))
-            entry['message'] = describe(entry, k)
-            out.append(entry)
+            out.append(run_entry(kind, k, t[i], t[j - 1], j - i, dt, cmp.threshold[k],
+                                 s[m_s, k], t[m_s], a[m_a, k], t[m_a]))
         if len(runs) > cap:
-            i = runs[cap][0]
-            out.append({'kind': kind, 'dof': name, 'channel': name, 't_s': float(t[i]),
-                        't_end_s': float(t[runs[-1][1] - 1]),
-                        'runs': len(runs) - cap,
-                        'message': f'{len(runs) - cap} more {kind} runs on {name}'})
+            out.append(more_runs_entry(kind, name, t[runs[cap][0]], t[runs[-1][1] - 1],
+                                       len(runs) - cap))
     return out
 
 
 def false_cues(cmp: PerceptionComparison,
                max_per_channel: int | None = MAX_FINDINGS_PER_CHANNEL) -> list[dict[str, Any]]:
     """Return the ``false_cue`` findings: both pilots feel a cue, in opposite directions."""
-    def describe(e: dict[str, Any], k: int) -> str:
-        return (f'{e["dof"]}: the simulator pilot feels {_fmt(e["simulator_peak"], k)} '
-                f'(threshold {_fmt(e["threshold"], k)}) from t = {e["t_s"]:.2f} to '
-                f'{e["t_end_s"]:.2f} s, opposite to the airplane pilot '
-                f'({_fmt(e["airplane_peak"], k)}): a false cue')
-    return _run_findings(cmp, 'false_cue', describe, max_per_channel=max_per_channel)
+    return _run_findings(cmp, 'false_cue', max_per_channel=max_per_channel)
 
 
 def spurious_cues(cmp: PerceptionComparison,
                   max_per_channel: int | None = MAX_FINDINGS_PER_CHANNEL
                   ) -> list[dict[str, Any]]:
     """Return the ``spurious_cue`` findings: simulator felt, the airplane pilot feels nothing."""
-    def describe(e: dict[str, Any], k: int) -> str:
-        return (f'{e["dof"]}: the simulator pilot feels {_fmt(e["simulator_peak"], k)} '
-                f'(threshold {_fmt(e["threshold"], k)}) from t = {e["t_s"]:.2f} to '
-                f'{e["t_end_s"]:.2f} s where the airplane pilot feels nothing: a spurious '
-                'cue')
-    return _run_findings(cmp, 'spurious_cue', describe, max_per_channel=max_per_channel)
+    return _run_findings(cmp, 'spurious_cue', max_per_channel=max_per_channel)
 
 
 def missing_cues(cmp: PerceptionComparison,
                  max_per_channel: int | None = MAX_FINDINGS_PER_CHANNEL
                  ) -> list[dict[str, Any]]:
     """Return the ``missing_cue`` findings: airplane felt, simulator below threshold."""
-    def describe(e: dict[str, Any], k: int) -> str:
-        return (f'{e["dof"]}: the airplane pilot feels {_fmt(e["airplane_peak"], k)} from '
-                f't = {e["t_s"]:.2f} to {e["t_end_s"]:.2f} s, the simulator pilot stays '
-                f'below the {_fmt(e["threshold"], k)} threshold: a missing cue')
-    return _run_findings(cmp, 'missing_cue', describe, max_per_channel=max_per_channel)
+    return _run_findings(cmp, 'missing_cue', max_per_channel=max_per_channel)
 
 
 def tilts_perceived(cmp: PerceptionComparison,
                     max_per_channel: int | None = MAX_FINDINGS_PER_CHANNEL
                     ) -> list[dict[str, Any]]:
     """Return the ``tilt_perceived`` findings: the tilt coordination's rotation is felt."""
-    def describe(e: dict[str, Any], k: int) -> str:
-        return (f'{e["dof"]}: the cab\'s tilt-coordination rotation is felt '
-                f'({_fmt(e["simulator_peak"], k)}, threshold {_fmt(e["threshold"], k)}) '
-                f'from t = {e["t_s"]:.2f} to {e["t_end_s"]:.2f} s while the airplane\'s '
-                'is not: the tilt is noticed (slow the tilt rate)')
-    return _run_findings(cmp, 'tilt_perceived', describe, TILT_CHANNELS,
-                         max_per_channel=max_per_channel)
+    return _run_findings(cmp, 'tilt_perceived', TILT_CHANNELS, max_per_channel=max_per_channel)
 
 
 def cue_lags(cmp: PerceptionComparison, metrics: dict[str, dict[str, Any]] | None = None
@@ -465,18 +500,24 @@ def cue_lags(cmp: PerceptionComparison, metrics: dict[str, dict[str, Any]] | Non
             continue
         if lag <= cmp.cue_lag_max_s or corr < cmp.cue_lag_min_correlation:
             continue
-        t0, t1 = float(cmp.time_s[felt[0]]), float(cmp.time_s[felt[-1]])
-        # Just over the bound reads 0.30 s (bound 0.30 s) at two decimals: show three.
-        d = 2 if f'{lag:.2f}' != f'{cmp.cue_lag_max_s:.2f}' else 3
-        out.append({
-            'kind': 'cue_lag', 'dof': name, 'channel': name, 't_s': t0, 't_end_s': t1,
-            'lag_s': lag, 'size': lag, 'correlation': corr,
-            'zero_lag_correlation': m['correlation'], 'limit_s': cmp.cue_lag_max_s,
-            'message': (f'{name}: the simulator pilot\'s cue lags the airplane pilot\'s by '
-                        f'{lag:.{d}f} s (bound {cmp.cue_lag_max_s:.{d}f} s, correlation '
-                        f'{corr:.2f}) over t = {t0:.2f} .. {t1:.2f} s: a late cue'),
-        })
+        out.append(cue_lag_entry(name, lag, corr, m['correlation'], float(cmp.time_s[felt[0]]),
+                                 float(cmp.time_s[felt[-1]]), cmp.cue_lag_max_s))
     return out
+
+
+def cue_lag_entry(name: str, lag: float, corr: float, zero_lag_corr: float, t0: float,
+                  t1: float, limit_s: float) -> dict[str, Any]:
+    """Return the ``cue_lag`` finding of channel ``name`` (felt from ``t0`` to ``t1``)."""
+    # Just over the bound reads 0.30 s (bound 0.30 s) at two decimals: show three.
+    d = 2 if f'{lag:.2f}' != f'{limit_s:.2f}' else 3
+    return {
+        'kind': 'cue_lag', 'dof': name, 'channel': name, 't_s': t0, 't_end_s': t1,
+        'lag_s': lag, 'size': lag, 'correlation': corr,
+        'zero_lag_correlation': zero_lag_corr, 'limit_s': limit_s,
+        'message': (f'{name}: the simulator pilot\'s cue lags the airplane pilot\'s by '
+                    f'{lag:.{d}f} s (bound {limit_s:.{d}f} s, correlation '
+                    f'{corr:.2f}) over t = {t0:.2f} .. {t1:.2f} s: a late cue'),
+    }
 
 
 def sample_findings(cmp: PerceptionComparison,
