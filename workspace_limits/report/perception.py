@@ -170,7 +170,7 @@ class PerceptionSection:
             lever_arm_m=params.input.lever_arm_m, basis=grid, pilot_force=self.use_force,
             angular_acceleration=self.use_acc and not self.use_force, tilt=self.use_tilt)
         self.comparison: RunningComparison | None = None
-        self.envelope = Envelope(12, columns=ENVELOPE_COLUMNS // 2)
+        self.envelope = Envelope(12, columns=ENVELOPE_COLUMNS)
         self._csv: TextIO | None = None
         self.csv_path = self.out_dir / 'perception.csv'
         self._partial = self.out_dir / 'perception.csv.partial'
@@ -271,7 +271,7 @@ def _add_to_summary(summary: dict[str, Any], metrics: dict[str, dict[str, Any]],
 
 
 def perception_grid(recording: Recording) -> GridBasis | PerceptionError | None:
-    """Return the perception grid of a whole recording (or the error it gives), None without imu."""
+    """Return the perception grid of a whole recording (or its error); None without imu."""
     imu = recording.signal('imu')
     if imu is None:
         return None
