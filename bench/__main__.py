@@ -19,7 +19,7 @@ import time
 import traceback
 
 BENCHMARKS = ('limits', 'report', 'full_recording', 'cueing', 'input_hold', 'tuning', 'nodes',
-              'contention', 'monitor', 'bridge', 'view', 'mpc')
+              'contention', 'monitor', 'bridge', 'view', 'mpc', 'perception_memory')
 
 
 def main(argv: list[str] | None = None) -> int:

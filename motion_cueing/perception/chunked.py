@@ -251,6 +251,7 @@ class ChunkedPerception:
         self._sim: ChannelFilters | None = None
         self._tilt: ChannelFilters | None = None
         self._signals: Mapping[str, tuple[FloatArray, FloatArray]] = {}
+        self._previous: Mapping[str, tuple[FloatArray, FloatArray]] = {}
         width = 12 + (3 if pilot_force or angular_acceleration else 0) + (2 if tilt else 0)
         self.width = width
 
@@ -293,6 +294,7 @@ class ChunkedPerception:
             return []
         t, pv = t[keep], pv[keep]
         pv = self._unwrap(pv)
+        self._previous = self._signals  # grid points up to its end interpolate in it
         self._signals = {k: v for k, v in signals.items()}
         self._signals['imu'] = (it, iv)
         grid, rows = self._grid_rows(t, pv)
@@ -349,14 +351,10 @@ class ChunkedPerception:
         if grid.size == 0:
             return []
         self.grid_rows += grid.size
-        sig = self._signals
-        cols = [pose_grid, _interp(grid, *sig['imu'])]
-        if self.use_force:
-            cols.append(_interp(grid, *sig['pilot_specific_force']))
-        elif self.use_acc:
-            cols.append(_interp(grid, *sig['angular_acceleration']))
-        if self.use_tilt:
-            cols.append(_interp(grid, *sig['tilt_rate']))
+        keys = ['imu'] + (['pilot_specific_force'] if self.use_force else
+                          ['angular_acceleration'] if self.use_acc else []) + (
+            ['tilt_rate'] if self.use_tilt else [])
+        cols = [pose_grid] + [self._signal_at(grid, key) for key in keys]
         rows = np.concatenate(cols, axis=1)
         if self._sg is None:
             self._pending_t.append(grid)
@@ -373,6 +371,24 @@ class ChunkedPerception:
             grid, rows = np.concatenate(self._pending_t), np.concatenate(self._pending)
             self._pending_t, self._pending = [], []
         return self._perceive(*self._sg.push(grid, rows))
+
+    def _signal_at(self, grid: FloatArray, key: str) -> FloatArray:
+        """Return signal ``key`` at the grid times, from this chunk's and the previous cut.
+
+        A grid point after the previous chunk's last pose (resampled) may lie before
+        this chunk's window when the poses have a gap: up to the end of the previous
+        chunk's cut its samples are the neighbours (exact for gaps up to twice the
+        chunks' margin).
+        """
+        t, v = self._signals[key]
+        prev = self._previous.get(key)
+        if prev is None or prev[0].size == 0 or grid.size == 0 or grid[0] > prev[0][-1]:
+            return _interp(grid, t, v)
+        early = grid <= prev[0][-1]
+        out = np.empty((grid.size, v.shape[1]))
+        out[early] = _interp(grid[early], *prev)
+        out[~early] = _interp(grid[~early], t, v)
+        return out
 
     def _perceive(self, t: FloatArray, rows: FloatArray, d1: FloatArray, d2: FloatArray
                   ) -> list[Block]:

@@ -34,7 +34,7 @@ CHUNKS = (3, 7, 256, 1000)
 
 
 def _recording(*, duration_s=50.0, jitter=False, pilot_force=False, angular_acceleration=False,
-               tilt=True, partial=False, nan_rows=False, seed=3) -> Recording:
+               tilt=True, partial=False, nan_rows=False, gap=False, seed=3) -> Recording:
     """Poses and aircraft signals that give every finding kind, in runs across borders.
 
     f_x: the cab's surge is the airplane's 0.5 s late; f_y: opposite signs
@@ -49,6 +49,9 @@ def _recording(*, duration_s=50.0, jitter=False, pilot_force=False, angular_acce
     t = np.arange(n) / RATE_HZ
     if jitter:
         t = t + rng.uniform(-0.3, 0.3, n) / RATE_HZ
+    if gap:  # 3.5 s without poses after row 1197 = 57 x 21: a border of chunks of 3, 7
+        t = np.concatenate([t[:1197], t[1197 + 210:]])
+        n = t.size
     pose = np.zeros((n, 6))
     pose[:, 0] = 0.25 * np.sin(2.0 * (t - 0.5))
     pose[:, 1] = -0.15 * np.sin(1.7 * t)
@@ -137,17 +140,18 @@ def _assert_same(rec, tmp_path, grid='arrays', chunks=CHUNKS):
     return want
 
 
-@pytest.mark.parametrize('jitter, pilot_force, angular_acceleration, tilt, partial', [
-    (True, False, False, True, True),   # resampled, rates differentiated, imu inside
-    (False, True, False, True, True),   # recorded pilot force
-    (False, False, True, False, False),  # recorded angular acceleration, no tilt rate
-    (True, True, False, False, False),
+@pytest.mark.parametrize('jitter, pilot_force, angular_acceleration, tilt, partial, gap', [
+    (True, False, False, True, True, False),  # resampled, rates differentiated, imu inside
+    (False, True, False, True, True, False),  # recorded pilot force
+    (False, False, True, False, False, False),  # recorded angular acceleration, no tilt
+    (True, True, False, False, False, True),  # a gap in the poses
 ])
 def test_chunks_give_the_whole_arrays_summary_and_csv(tmp_path, jitter, pilot_force,
-                                                      angular_acceleration, tilt, partial):
+                                                      angular_acceleration, tilt, partial,
+                                                      gap):
     rec = _recording(jitter=jitter, pilot_force=pilot_force,
                      angular_acceleration=angular_acceleration, tilt=tilt, partial=partial,
-                     nan_rows=jitter)
+                     nan_rows=jitter, gap=gap)
     want = _assert_same(rec, tmp_path)
     details = want['perception_details']
     assert details['resampled'] == jitter
