@@ -31,7 +31,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Any, Mapping
+from typing import Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -208,7 +208,7 @@ class ChunkedPerception:
 
     Feed :meth:`add` with consecutive chunks (pose rows and the signals cut to a window
     around them, as :mod:`workspace_limits.io.chunks` gives them); each call returns the
-    rows now complete, :meth:`finish` the last ones. A row is ``(t (m,), airplane (m, 6),
+    rows now complete, :meth:`finish` the last ones. A block is ``(t (m,), airplane (m, 6),
     simulator (m, 6), simulator_tilt (m, 3) or None)``. ``pilot_force``,
     ``angular_acceleration``, ``tilt``: which optional signals the whole recording has
     (at least 2 samples), as ``perceived_pair`` is called. Errors are kept and raised by
@@ -452,19 +452,3 @@ class ChunkedPerception:
         if self.nonfinite_signals:
             raise PerceptionError('signals must be finite')
         return out
-
-
-def perceive_chunks(chunks: Any, p: PerceptionParams, **kwargs: Any) -> Block:
-    """Return the whole (t, airplane, simulator, tilt) of ``chunks`` (Recording-like), for tests.
-
-    ``kwargs``: those of :class:`ChunkedPerception`.
-    """
-    perc = ChunkedPerception(p, **kwargs)
-    blocks: list[Block] = []
-    for c in chunks:
-        blocks += perc.add(c.time_s, c.pose, c.signals, c.span_s)
-    blocks += perc.finish()
-    t = np.concatenate([b[0] for b in blocks])
-    tilt = None if blocks[0][3] is None else np.concatenate([b[3] for b in blocks])
-    return (t, np.concatenate([b[1] for b in blocks]), np.concatenate([b[2] for b in blocks]),
-            tilt)
