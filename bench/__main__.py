@@ -18,8 +18,8 @@ import sys
 import time
 import traceback
 
-BENCHMARKS = ('limits', 'report', 'full_recording', 'figures', 'cueing', 'input_hold', 'tuning',
-              'nodes', 'contention', 'monitor', 'bridge', 'view', 'mpc')
+BENCHMARKS = ('limits', 'report', 'full_recording', 'figures', 'perception_memory', 'cueing',
+              'input_hold', 'tuning', 'nodes', 'contention', 'monitor', 'bridge', 'view', 'mpc')
 
 
 def main(argv: list[str] | None = None) -> int:
