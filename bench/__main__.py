@@ -3,8 +3,8 @@
 """Run every benchmark and write its JSON and figures into one directory.
 
 Usage: python -m bench --out out/bench [--only NAME,...]
-(names: limits, report, full_recording, figures, cueing, input_hold, tuning, nodes,
-contention, monitor, bridge, view, mpc)
+(names: limits, report, full_recording, figures, perception_memory, cueing, input_hold,
+tuning, nodes, contention, monitor, bridge, view, mpc)
 """
 
 from __future__ import annotations

@@ -174,3 +174,32 @@ def test_open_recording_reads_whole_when_it_must(tmp_path, monkeypatch):
     source = open_recording(bag, PARAMS.platform)
     assert isinstance(source, WholeSource)
     _same(source.recording, load_bag(bag, PARAMS.platform))
+
+
+def test_perception_grid_from_the_files_is_that_of_the_whole(tmp_path, monkeypatch):
+    from workspace_limits.report.perception import perception_grid
+
+    rng = np.random.default_rng(8)
+    n = 1500
+    t = 10**9 + np.cumsum(10_000_000 + rng.integers(-300_000, 300_000, n)).astype(np.int64)
+    poses = np.zeros((n, 6))
+    cases = {'partial': t[300:1100:2] + 1, 'whole': t[::3] - 2_000_000,
+             'one': t[500:501], 'outside': t[-1] + 10**9 + np.arange(5) * 10**7}
+    monkeypatch.setattr(spill_module, 'RunningMedian',  # and through the exact passes
+                        lambda max_distinct=64: RunningMedian(max_distinct=min(max_distinct, 64)))
+    for name, imu_t in cases.items():
+        w = BagWriter()
+        w.add_pose('/motion/platform_pose', t, poses)
+        imu = rng.normal(size=(imu_t.size, 3))
+        if imu_t.size > 10:
+            imu[[0, 1, -1]] = np.nan  # the span is that of the finite samples
+        w.add_imu('/aircraft/imu', imu_t, imu, imu)
+        bag = w.write(tmp_path / name)
+        want = perception_grid(load_bag(bag, PARAMS.platform))
+        with spill_bag(bag, PARAMS.platform) as spilled:
+            got = spilled.perception_grid()
+        if isinstance(want, Exception):
+            assert type(got) is type(want) and str(got) == str(want), name
+        else:
+            assert got == want, name
+            assert want.resampled

@@ -226,19 +226,24 @@ class _Spill:
                 self.step_max = max(self.step_max, float(np.max(steps)))
 
 
-def _time_blocks(column: _Column, t0_ns: int) -> Iterator[FloatArray]:
-    """Yield the pose times (s after ``t0_ns``) in blocks, each with the previous last."""
+def _time_blocks(column: _Column, t0_ns: int, rows: tuple[int, int] | None = None
+                 ) -> Iterator[FloatArray]:
+    """Yield the pose times (s after ``t0_ns``) in blocks, each with the previous last.
+
+    ``rows``: only those of rows ``[a, b)`` (default all).
+    """
+    a, b = (0, column.n) if rows is None else rows
     last: FloatArray = np.zeros(0)
-    for start in range(0, column.n, _READ_ROWS):
-        t_ns, _ = column.read(start, start + _READ_ROWS)
+    for start in range(a, b, _READ_ROWS):
+        t_ns, _ = column.read(start, min(start + _READ_ROWS, b))
         t_s = (t_ns - t0_ns).astype(np.float64) * 1e-9
         yield np.concatenate([last, t_s])
         last = t_s[-1:]
 
 
 def _exact_median(column: _Column, t0_ns: int, steps: RunningMedian, lo: float,
-                  hi: float) -> float:
-    """Return ``np.median`` of the pose steps, in passes over the times when needed."""
+                  hi: float, rows: tuple[int, int] | None = None) -> float:
+    """Return ``np.median`` of the pose steps (of ``rows``), in passes when needed."""
     if steps.exact:
         return steps.median()
     n = steps.n
@@ -253,7 +258,7 @@ def _exact_median(column: _Column, t0_ns: int, steps: RunningMedian, lo: float,
             edges = np.linspace(a, b, 4097)
             counts = np.zeros(4096, dtype=np.int64)
             inside = RunningMedian(max_distinct=1 << 16)
-            for block in _time_blocks(column, t0_ns):
+            for block in _time_blocks(column, t0_ns, rows):
                 dt = np.diff(block)
                 sel = dt[(dt >= a) & (dt <= b)]
                 counts += np.histogram(sel, bins=edges)[0]
@@ -378,6 +383,57 @@ class SpilledRecording:
                 signals = {key: (np.zeros(0), np.zeros((0, self._columns[key].width)))
                            for key in cursors}
             yield chunk_recording(info, t, pose, signals, (lo_span, hi_span))
+
+    def perception_grid(self) -> Any:
+        """Return the perception grid (``GridBasis``) or its ``PerceptionError``; None without imu.
+
+        What :func:`motion_cueing.perception.chunked.grid_basis` returns for the whole
+        pose times and aircraft/imu, from passes over the files: the finite imu
+        samples' span, the poses inside it, the median of their steps (exact) and
+        whether every step is within 1 % of it.
+        """
+        from motion_cueing.perception import chunked
+
+        info = self.info
+        if 'imu' not in self._columns:
+            return None
+        imu, rows, t0 = self._columns['imu'], self._columns['pose_rows'], info.t0_ns
+        first = last = math.nan
+        finite = 0
+        for start in range(0, imu.n, _READ_ROWS):
+            t_ns, v = imu.read(start, start + _READ_ROWS)
+            t = (t_ns - t0).astype(np.float64) * 1e-9
+            t = t[np.all(np.isfinite(v), axis=1) & np.isfinite(t)]
+            if t.size:
+                first = float(t[0]) if not finite else first
+                last = float(t[-1])
+                finite += int(t.size)
+        if finite < 2 or rows.n < 3:
+            return chunked.PerceptionError(chunked.TOO_FEW)
+        lo, hi = first - 1e-9, last + 1e-9
+        a = b = 0  # the poses inside [lo, hi]: rows [a, b) (the times increase)
+        for start in range(0, rows.n, _READ_ROWS):
+            t_ns, _ = rows.read(start, start + _READ_ROWS)
+            t = (t_ns - t0).astype(np.float64) * 1e-9
+            a += int(np.count_nonzero(t < lo))
+            b += int(np.count_nonzero(t <= hi))
+        if b - a < 3:
+            return chunked.PerceptionError(chunked.NO_OVERLAP)
+        steps = RunningMedian()
+        smin, smax = math.inf, -math.inf
+        for block in _time_blocks(rows, t0, (a, b)):
+            dt = np.diff(block)
+            if dt.size:
+                steps.add(dt)
+                smin, smax = min(smin, float(np.min(dt))), max(smax, float(np.max(dt)))
+        dt_s = _exact_median(rows, t0, steps, smin, smax, (a, b))
+        if not dt_s > 0.0:
+            return chunked.PerceptionError(chunked.NOT_INCREASING)
+        tol = chunked.TOLERANCE * dt_s
+        resampled = not (abs(smax - dt_s) <= tol and abs(smin - dt_s) <= tol)
+        return chunked.GridBasis(lo_s=lo, hi_s=hi, resampled=resampled, dt_s=dt_s,
+                                 first_s=_row_time(rows, a, t0),
+                                 last_s=_row_time(rows, b - 1, t0))
 
     def whole(self) -> Recording:
         """Return the whole recording in memory (what ``load_bag`` returns)."""

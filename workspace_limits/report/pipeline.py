@@ -20,10 +20,8 @@ import time
 from typing import Any, Callable
 
 from motion_cueing.model.params import MotionCueingParams
-from workspace_limits.compute import (chunk_limits, LimitSettings, neutral_limits,
-                                      TrajectoryLimits)
-from workspace_limits.io.chunks import (CHUNK_SAMPLES, ChunkSource, MARGIN_S, own_rows,
-                                        WholeSource)
+from workspace_limits.compute import chunk_limits, LimitSettings, neutral_limits
+from workspace_limits.io.chunks import CHUNK_SAMPLES, ChunkSource, MARGIN_S, WholeSource
 from workspace_limits.io.csv_files import LimitsCsvWriter
 from workspace_limits.io.load import Recording
 from workspace_limits.report.summary import SummaryRun, Thresholds
@@ -38,45 +36,6 @@ class ReportOptions:
     figures: bool = True
     perception: bool = True  # the perception section when the recording has aircraft/imu
     animation_frames: int = 0  # > 0: animation.gif of at most this many frames (--animation)
-
-
-class _Collect:
-    """A stage that still needs the whole recording: gathers the chunks, runs at the end."""
-
-    def __init__(self) -> None:
-        self.times: list[Any] = []
-        self.poses: list[Any] = []
-        self.limits: list[tuple[Any, Any, Any]] = []
-        self.signals: dict[str, list[tuple[Any, Any]]] = {}
-        self.chunk: Recording | None = None
-
-    def add(self, chunk: Recording, limits: TrajectoryLimits) -> None:
-        self.chunk = chunk
-        self.times.append(chunk.time_s)
-        self.poses.append(chunk.pose)
-        self.limits.append((limits.lower, limits.upper, limits.feasible))
-        for key, (t, v) in chunk.signals.items():
-            own = own_rows(chunk, t)
-            self.signals.setdefault(key, []).append((t[own], v[own]))
-
-    def whole(self, neutral: TrajectoryLimits) -> tuple[Recording, TrajectoryLimits]:
-        import numpy as np
-
-        assert self.chunk is not None
-        rec = Recording(
-            name=self.chunk.name, kind=self.chunk.kind, source=self.chunk.source,
-            time_s=np.concatenate(self.times), pose=np.concatenate(self.poses),
-            t0_ns=self.chunk.t0_ns, total_samples=self.chunk.total_samples,
-            skipped=dict(self.chunk.skipped), topics=dict(self.chunk.topics),
-            timeline=dict(self.chunk.timeline),
-            signals={k: (np.concatenate([p[0] for p in parts]),
-                         np.concatenate([p[1] for p in parts]))
-                     for k, parts in self.signals.items()})
-        lower, upper, feasible = (np.concatenate([part[i] for part in self.limits])
-                                  for i in range(3))
-        limits = TrajectoryLimits(lower, upper, feasible, neutral.neutral_lower,
-                                  neutral.neutral_upper, neutral.settings)
-        return rec, limits
 
 
 def build_report(recording: Recording | ChunkSource, params: MotionCueingParams,
@@ -100,8 +59,13 @@ def build_report(recording: Recording | ChunkSource, params: MotionCueingParams,
     neutral = neutral_limits(params, options.settings)
     evaluation = SummaryRun(params, options.thresholds)
     stages: dict[str, Any] = {}
-    if options.perception:
-        stages['perception'] = _Collect()
+    if options.perception and 'imu' in info.signal_samples:
+        from workspace_limits.report.perception import perception_grid, PerceptionSection
+
+        grid = (perception_grid(source.recording) if isinstance(source, WholeSource)
+                else source.perception_grid())
+        stages['perception'] = PerceptionSection(info, params, out_dir,
+                                                 figures=options.figures, grid=grid)
     if options.figures:
         from workspace_limits.report.figures import FigureSet
 
@@ -136,7 +100,11 @@ def build_report(recording: Recording | ChunkSource, params: MotionCueingParams,
             clock, now = now, time.perf_counter()
             times['summary'] += now - clock
             for stage, run in stages.items():
-                run.add(chunk, limits)
+                if stage == 'perception':
+                    if run.active:
+                        run.add(chunk)
+                else:
+                    run.add(chunk, limits)
                 clock, now = now, time.perf_counter()
                 times[stage] += now - clock
             clock = now
@@ -147,16 +115,10 @@ def build_report(recording: Recording | ChunkSource, params: MotionCueingParams,
     summary = evaluation.result(info, neutral.settings)
     times['summary'] += time.perf_counter() - start
     perception_figures: dict[str, str] = {}
-    if options.perception:
-        from workspace_limits.report.perception import add_perception
-
+    if 'perception' in stages:
         start = time.perf_counter()
-        whole, _ = stages['perception'].whole(neutral)
-        perception_figures = add_perception(whole, params, out_dir, summary,
-                                            figures=options.figures)
-        del whole
+        perception_figures = stages['perception'].finish(summary)
         times['perception'] += time.perf_counter() - start
-
     figures: dict[str, str] = {}
     if options.figures:
         start = time.perf_counter()
