@@ -268,7 +268,7 @@ class CueingPipeline:
 
             self._ck = ck
             self._kernel = ck.kernel_for(self.washout)
-            if self._kernel is not None:  # the adaptive washout (kernel_tilt_rate)
+            if isinstance(self.washout, AdaptiveWashout):  # kernel_tilt_rate's washout
                 w = self.washout.params
                 # its tilt-rate gains as plain floats: the same products, no numpy call
                 self._tilt_gains = (-w.lateral.gamma, w.longitudinal.gamma)

@@ -81,6 +81,14 @@ class ChunkSource(Protocol):
         """Yield the consecutive chunks of at most ``samples`` pose rows (at least one)."""
         ...
 
+    def perception_grid(self) -> Any:
+        """Return the perception grid (``GridBasis``), its ``PerceptionError``, or None.
+
+        :func:`motion_cueing.perception.chunked.grid_basis` of the whole pose times and
+        aircraft/imu; None without imu.
+        """
+        ...
+
 
 def info_of(recording: Recording) -> RecordingInfo:
     """Return the :class:`RecordingInfo` of a whole recording."""
@@ -139,6 +147,18 @@ class WholeSource:
         """Wrap ``recording``."""
         self.recording = recording
         self.info = info_of(recording)
+
+    def perception_grid(self) -> Any:
+        """Return the perception grid of the recording (:class:`ChunkSource`)."""
+        from motion_cueing.perception.chunked import grid_basis, PerceptionError
+
+        imu = self.recording.signal('imu')
+        if imu is None:
+            return None
+        try:
+            return grid_basis(self.recording.time_s, imu[0], imu[1])
+        except PerceptionError as exc:
+            return exc
 
     def chunks(self, samples: int = CHUNK_SAMPLES, margin_s: float = MARGIN_S
                ) -> Iterator[Recording]:

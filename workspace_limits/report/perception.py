@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motion_cueing.model.params import MotionCueingParams
-from motion_cueing.perception.chunked import (ChunkedPerception, grid_basis, GridBasis,
+from motion_cueing.perception.chunked import (ChunkedPerception, GridBasis,
                                               grid_basis_of_steps)
 from motion_cueing.perception.vestibular import (CHANNELS, perceived_pair, PerceivedPair,
                                                  PerceptionError)
@@ -272,13 +272,8 @@ def _add_to_summary(summary: dict[str, Any], metrics: dict[str, dict[str, Any]],
 
 def perception_grid(recording: Recording) -> GridBasis | PerceptionError | None:
     """Return the perception grid of a whole recording (or its error); None without imu."""
-    imu = recording.signal('imu')
-    if imu is None:
-        return None
-    try:
-        return grid_basis(recording.time_s, imu[0], imu[1])
-    except PerceptionError as exc:
-        return exc
+    grid: GridBasis | PerceptionError | None = WholeSource(recording).perception_grid()
+    return grid
 
 
 def add_perception(recording: Recording, params: MotionCueingParams, out_dir: Path,

@@ -60,10 +60,9 @@ def build_report(recording: Recording | ChunkSource, params: MotionCueingParams,
     evaluation = SummaryRun(params, options.thresholds)
     stages: dict[str, Any] = {}
     if options.perception and 'imu' in info.signal_samples:
-        from workspace_limits.report.perception import perception_grid, PerceptionSection
+        from workspace_limits.report.perception import PerceptionSection
 
-        grid = (perception_grid(source.recording) if isinstance(source, WholeSource)
-                else source.perception_grid())
+        grid = source.perception_grid()
         stages['perception'] = PerceptionSection(info, params, out_dir,
                                                  figures=options.figures, grid=grid)
     if options.figures:
