@@ -361,7 +361,10 @@ def fix_mmap_threshold() -> bool:
     after chunk leaves freed heap behind and its resident memory grows with the
     recording (measured: 391 MB at 1 h, 421 MB at 2 h). A fixed threshold (128 KiB,
     glibc's default) keeps every large chunk in its own mapping, returned when
-    freed: 387 and 388 MB. Elsewhere (not glibc) nothing is changed.
+    freed: 387 and 388 MB, for about 2.5 s more system time at 1 h. Fixed at 32 MiB
+    (every block reused from the heap) it was faster but not as clearly flat (402 to
+    405 MB at 1 h and 402 MB at 2 h in one series, 388 and 409 MB in another).
+    Elsewhere (not glibc) nothing is changed.
     """
     try:
         libc = ctypes.CDLL(None)
