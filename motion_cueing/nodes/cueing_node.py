@@ -163,7 +163,10 @@ class CueingNode(Node):
         self._last_f = self._level_f.copy()
         self._last_w = np.zeros(3)
         self._fade = 1.0
-        self._omega_dot: tuple[int, np.ndarray] | None = None
+        # Accepted angular accelerations (stamp, value) in arrival order; an input uses
+        # the latest stamped at or before it, as the offline run does (recorded_input).
+        self._omega_dots: collections.deque[tuple[int, np.ndarray]] = collections.deque(
+            maxlen=256)
         self._last_state_pub = -math.inf
 
         qos = stream_qos(depth)
@@ -187,8 +190,8 @@ class CueingNode(Node):
         self._diag_wanted: tuple[bool, ...] = ()
         self._diag_checked = -math.inf
         self._idle_since = -math.inf  # monotonic end of the last input callback
-        self.create_subscription(Vector3Stamped, ANGULAR_ACCELERATION_TOPIC,
-                                 self._on_angular_acceleration, qos)
+        self._acc_sub = self.create_subscription(Vector3Stamped, ANGULAR_ACCELERATION_TOPIC,
+                                                 self._on_angular_acceleration, qos)
         # The timer watches for stale input at a fraction of the timeout and steps at
         # rate_hz only while settling: a 1 kHz timer would cost CPU the whole time.
         self._watch_period_s = min(self.stale_timeout_s / 5.0, self._state_period_s,
@@ -227,13 +230,26 @@ class CueingNode(Node):
         if not np.all(np.isfinite(omega_dot)) or np.max(np.abs(omega_dot)) > self.max_omega_dot:
             self.counters['rejected_angular_acceleration'] += 1
             return
-        self._omega_dot = (t_ns, omega_dot)
+        self._omega_dots.append((t_ns, omega_dot))
 
     def _fresh_omega_dot(self, t_ns: int) -> np.ndarray | None:
-        if self._omega_dot is None:
+        """Return the latest angular acceleration stamped at or before ``t_ns``, if fresh.
+
+        Those received but not yet dispatched are taken first: inputs taken from the
+        queue (``_newest_inputs``) run ahead of the executor's other callbacks.
+        """
+        while True:
+            taken = self._acc_sub.handle.take_message(Vector3Stamped, False)
+            if taken is None:
+                break
+            self._on_angular_acceleration(taken[0])
+        queue = self._omega_dots
+        while len(queue) >= 2 and queue[1][0] <= t_ns:
+            queue.popleft()
+        if not queue or queue[0][0] > t_ns:
             return None
-        age_ns = t_ns - self._omega_dot[0]
-        return self._omega_dot[1] if 0 <= age_ns <= self._omega_dot_max_age_ns else None
+        age_ns = t_ns - queue[0][0]
+        return queue[0][1] if age_ns <= self._omega_dot_max_age_ns else None
 
     def _on_imu(self, msg: Imu) -> None:
         if time.monotonic() - self._idle_since < 0.25 * self._nominal_dt_s:

@@ -120,8 +120,8 @@ class NodesSystem:
                 t_ns = T0_NS + round(k * 1e9 / rate)
                 acc_pub.publish(msgs.vector3_msg(t_ns, run.omega_dot_body_radps2[k],
                                                  msgs.BODY_FRAME))
-                spin_until(lambda: (cueing._omega_dot is not None
-                                    and cueing._omega_dot[0] == t_ns),
+                spin_until(lambda: (bool(cueing._omega_dots)
+                                    and cueing._omega_dots[-1][0] == t_ns),
                            f'angular acceleration of sample {k}', STEP_TIMEOUT_S)
                 imu_pub.publish(msgs.imu_msg(t_ns, run.f_cg_mps2[k], run.omega_body_radps[k],
                                              msgs.BODY_FRAME))

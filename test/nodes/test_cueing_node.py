@@ -257,8 +257,8 @@ def test_fresh_angular_acceleration_is_used(rig_factory):
     f = np.tile([0.5, 0.0, -g], (n, 1))
     for k in range(n):
         acc_pub.publish(msgs.vector3_msg(int(t[k]), wdot[k], msgs.BODY_FRAME))
-        assert spin_until(rig.executor, lambda: rig.cueing._omega_dot is not None
-                          and rig.cueing._omega_dot[0] == int(t[k]))
+        assert spin_until(rig.executor, lambda: bool(rig.cueing._omega_dots)
+                          and rig.cueing._omega_dots[-1][0] == int(t[k]))
         rig.send(int(t[k]), f[k], w[k])
         assert spin_until(rig.executor, lambda: len(rig.commands) >= k + 1)
     with_acc, derived = CueingPipeline(rig.cueing.params), CueingPipeline(rig.cueing.params)
