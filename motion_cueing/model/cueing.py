@@ -402,6 +402,18 @@ class CueingPipeline:
             return out
         return self._step_numpy(f_cg, omega, dt, omega_dot_given)
 
+    def _guard_extensions(self, ext: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """Return (extensions within the command stroke, which were clamped (read-only)).
+
+        A non-finite extension becomes the quiescent one, then every extension is
+        clipped to +-``command_stroke_m``; ``clamped`` marks those that were not within it.
+        """
+        s = self.command_stroke_m
+        clamped = ~(np.abs(ext) <= s)
+        clamped.setflags(write=False)
+        guarded = np.clip(np.where(np.isfinite(ext), ext, self.quiescent_extensions_m), -s, s)
+        return guarded, clamped
+
     def _step_compiled(self, f_cg: FloatArray, omega: FloatArray, dt: float,
                        omega_dot: FloatArray | None) -> CueingOutput | None:
         """Step on the algorithm's kernel; return None for non-finite input (not taken)."""
@@ -490,14 +502,10 @@ class CueingPipeline:
             raise CueingStateError('MPC state became non-finite')
         self._rate_out = np.array(rate)
         self._last_input = np.concatenate([f_cg, omega, omega_dot])
-        ext = actuator_extensions(pose, self.geometry)  # eq. 2-69, 2-70
-        s = self.command_stroke_m
-        clamped = ~(np.abs(ext) <= s)
-        ext = np.clip(np.where(np.isfinite(ext), ext, self.quiescent_extensions_m), -s, s)
+        ext, out_clamped = self._guard_extensions(
+            actuator_extensions(pose, self.geometry))  # eq. 2-69, 2-70
         r = rotation_base_platform(pose[3], pose[4], pose[5])
         a_i = r @ f_ref + np.array([0.0, 0.0, p.gravity_mps2])  # eq. 2-18, 2-20
-        out_clamped = np.array(clamped)
-        out_clamped.setflags(write=False)
         return CueingOutput(
             pose_command=_readonly(pose),
             extensions_command_m=_readonly(ext),
@@ -576,16 +584,12 @@ class CueingPipeline:
         ev = self.washout.evaluate(state, f_scaled, omega_scaled)
 
         pose = self.washout.pose_from_state(state)
-        ext = actuator_extensions(pose, self.geometry)  # eq. 2-69, 2-70
-        s = self.command_stroke_m
-        clamped = ~(np.abs(ext) <= s)
-        ext = np.clip(np.where(np.isfinite(ext), ext, self.quiescent_extensions_m), -s, s)
+        ext, out_clamped = self._guard_extensions(
+            actuator_extensions(pose, self.geometry))  # eq. 2-69, 2-70
 
         # Commit only now: an exception above leaves the pipeline as it was.
         self._state, self._history = state, history
         self._last_input = np.concatenate([f_cg, omega, omega_dot])
-        out_clamped = np.array(clamped)
-        out_clamped.setflags(write=False)
         return CueingOutput(
             pose_command=_readonly(pose),
             extensions_command_m=_readonly(ext),

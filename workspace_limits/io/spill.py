@@ -467,10 +467,8 @@ def spill_bag(path: str | Path, geometry: PlatformGeometry, *, source: str = 'au
         chosen = resolve(topics)
         spill.key_of = {topic: key for key, topic in chosen.items()}
         for key in chosen:  # every chosen signal is in the recording, even without messages
-            if key != 'pose' and not (key == 'extensions' and decided['source'] != 'pose'):
+            if key != 'pose':  # the feedback is a signal whichever the pose source
                 spill.column(key, _WIDTHS.get(key) or _width(*wanted[key]))
-        if decided['source'] != 'pose':
-            spill.column('extensions', 6)
         return chosen
 
     try:

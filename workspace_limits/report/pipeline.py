@@ -20,7 +20,8 @@ import time
 from typing import Any, Callable
 
 from motion_cueing.model.params import MotionCueingParams
-from workspace_limits.compute import chunk_limits, LimitSettings, neutral_limits
+from workspace_limits.compute import (chunk_limits, LimitSettings, neutral_limits,
+                                      TrajectoryLimits)
 from workspace_limits.io.chunks import CHUNK_SAMPLES, ChunkSource, MARGIN_S, WholeSource
 from workspace_limits.io.csv_files import LimitsCsvWriter
 from workspace_limits.io.load import Recording
@@ -58,29 +59,37 @@ def build_report(recording: Recording | ChunkSource, params: MotionCueingParams,
     info = source.info
     neutral = neutral_limits(params, options.settings)
     evaluation = SummaryRun(params, options.thresholds)
-    stages: dict[str, Any] = {}
+    # Every stage takes each chunk with the limits of its rows.
+    feeds: dict[str, Callable[[Recording, TrajectoryLimits], None]] = {
+        'summary': evaluation.add}
+    section: Any = None
     if options.perception and 'imu' in info.signal_samples:
         from workspace_limits.report.perception import PerceptionSection
 
-        grid = source.perception_grid()
-        stages['perception'] = PerceptionSection(info, params, out_dir,
-                                                 figures=options.figures, grid=grid)
+        section = PerceptionSection(info, params, out_dir, figures=options.figures,
+                                    grid=source.perception_grid())
+        times['perception'] = 0.0
+        if section.active:
+            feeds['perception'] = lambda chunk, _limits: section.add(chunk)
+    figure_set: Any = None
     if options.figures:
         from workspace_limits.report.figures import FigureSet
 
-        stages['figures'] = FigureSet(
+        figure_set = FigureSet(
             info, neutral.neutral_lower, neutral.neutral_upper, options.settings,
             filter_tau_s=options.settings.filter_tau_s, stroke_m=params.platform.stroke_m,
             usable_stroke_m=params.platform.usable_stroke_m,
             near_limit_fraction=options.thresholds.near_limit_fraction,
             gravity_mps2=params.gravity_mps2)
+        feeds['figures'] = figure_set.add
+    frames: Any = None
     if options.animation_frames > 0:
         from workspace_limits.report.animation import AnimationFrames
 
-        stages['animation'] = AnimationFrames(info, neutral.neutral_lower,
-                                              neutral.neutral_upper,
-                                              max_frames=options.animation_frames)
-    for stage in stages:
+        frames = AnimationFrames(info, neutral.neutral_lower, neutral.neutral_upper,
+                                 max_frames=options.animation_frames)
+        feeds['animation'] = frames.add
+    for stage in feeds:
         times[stage] = 0.0
     csv_path = out_dir / 'limits.csv'
     csv_part = csv_path.with_name(csv_path.name + '.part')
@@ -95,15 +104,8 @@ def build_report(recording: Recording | ChunkSource, params: MotionCueingParams,
             csv.write(chunk.time_s, chunk.pose, limits.lower, limits.upper)
             clock, now = now, time.perf_counter()
             times['csv'] += now - clock
-            evaluation.add(chunk, limits)
-            clock, now = now, time.perf_counter()
-            times['summary'] += now - clock
-            for stage, run in stages.items():
-                if stage == 'perception':
-                    if run.active:
-                        run.add(chunk)
-                else:
-                    run.add(chunk, limits)
+            for stage, feed in feeds.items():
+                feed(chunk, limits)
                 clock, now = now, time.perf_counter()
                 times[stage] += now - clock
             clock = now
@@ -114,21 +116,20 @@ def build_report(recording: Recording | ChunkSource, params: MotionCueingParams,
     summary = evaluation.result(info, neutral.settings)
     times['summary'] += time.perf_counter() - start
     perception_figures: dict[str, str] = {}
-    if 'perception' in stages:
+    if section is not None:
         start = time.perf_counter()
-        perception_figures = stages['perception'].finish(summary)
+        perception_figures = section.finish(summary)
         times['perception'] += time.perf_counter() - start
     figures: dict[str, str] = {}
     if options.figures:
         start = time.perf_counter()
-        figures = stages['figures'].finish(out_dir)
+        figures = figure_set.finish(out_dir)
         times['figures'] += time.perf_counter() - start
         say(f'{len(figures)} figures ({times["figures"]:.1f} s)')
     figures.update(perception_figures)
     if options.animation_frames > 0:
         start = time.perf_counter()
-        figures.update(stages['animation'].finish(params, out_dir,
-                                                  findings=summary['findings']))
+        figures.update(frames.finish(params, out_dir, findings=summary['findings']))
         times['animation'] += time.perf_counter() - start
         say(f'animation.gif ({times["animation"]:.1f} s)')
     summary['figures'] = figures

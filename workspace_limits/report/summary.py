@@ -261,7 +261,6 @@ class SummaryRun:
         self.dof = DofFigures(self.run.accumulators.get('tracking'),
                               self.run.accumulators.get('tilt'))
         self.outside = 0
-        self.fed = False
 
     def add(self, chunk: Recording, limits: TrajectoryLimits) -> None:
         """Feed the next chunk and its limits (rows of the chunk)."""
@@ -272,7 +271,6 @@ class SummaryRun:
             self.run.add(ctx)
             self.dof.add(ctx)
             self.outside += ctx.n - ctx.n_feasible
-        self.fed = True
 
     def result(self, info: RecordingInfo, settings: Any) -> dict[str, Any]:
         """Return the summary (NaN as None) of everything fed; ``settings``: the limits'."""
